@@ -1,0 +1,54 @@
+"""The ``hil`` command line: one module per subcommand in ``hil.commands``.
+
+Each command module defines ``register(subparsers)`` (adds its parser and sets
+``func``). Exit codes: 0 success / all specs pass, 1 a spec failed, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from hil.errors import HilError
+
+COMMANDS = ("validate", "schema", "track", "run", "demo")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="hil", description="Hardware-in-the-loop test rig for line-follower robots.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"hil.commands.{name}")
+        except ModuleNotFoundError as err:
+            if err.name == f"hil.commands.{name}":
+                continue  # command not built yet
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except HilError as err:
+        print(f"hil: error: {err}", file=sys.stderr)
+        return err.exit_code
+    except KeyboardInterrupt:
+        print("hil: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,311 @@
+"""The scenario schema: the single source of truth for scenario files.
+
+Every field carries its unit in its name (``_mm``, ``_deg``, ``_mps``, ``_hz``,
+``_s``, ...). Unknown keys are errors. ``hil schema`` writes the JSON Schema
+generated from these models to ``hil/schema/scenario.schema.json``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+SCHEMA_VERSION = 1
+
+
+class Strict(BaseModel):
+    """Base of every scenario model: unknown keys are rejected."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+PositiveMM = Annotated[float, Field(gt=0)]
+
+
+# --------------------------------------------------------------------------- track
+class StraightSpec(Strict):
+    length_mm: PositiveMM
+
+
+class ArcSpec(Strict):
+    radius_mm: PositiveMM
+    angle_deg: Annotated[float, Field(description="signed turn angle, positive = left (counter-clockwise)")]
+
+    @field_validator("angle_deg")
+    @classmethod
+    def _nonzero(cls, v: float) -> float:
+        if v == 0 or abs(v) > 360:
+            raise ValueError("must be non-zero and within ±360")
+        return v
+
+
+class Straight(Strict):
+    straight: StraightSpec
+
+
+class Arc(Strict):
+    arc: ArcSpec
+
+
+class Corner(Strict):
+    corner: Literal["left", "right"] = Field(description="zero-radius right angle")
+
+
+Segment = Union[Straight, Arc, Corner]
+
+
+class StartPose(Strict):
+    """Pose of the track's first point in the world frame."""
+
+    x_mm: float = 0.0
+    y_mm: float = 0.0
+    heading_deg: float = 0.0
+
+
+class TrackSpec(Strict):
+    """Inline segments, or a file of centreline points (CSV/TSV, robotrace TSV)."""
+
+    segments: list[Segment] | None = None
+    file: str | None = Field(None, description="path of a point file, relative to the scenario file")
+    line_width_mm: PositiveMM = 19.0
+    line_color: Literal["black", "white"] = "black"
+    background_color: Literal["black", "white"] = "white"
+    closed: bool = Field(False, description="the course is a loop: the end joins the start")
+    start: StartPose = StartPose()
+    marker_spacing_mm: PositiveMM = 500.0
+
+    @model_validator(mode="after")
+    def _one_source(self) -> "TrackSpec":
+        if (self.segments is None) == (self.file is None):
+            raise ValueError("give exactly one of 'segments' or 'file'")
+        if self.segments is not None and not self.segments:
+            raise ValueError("'segments' is empty")
+        if self.line_color == self.background_color:
+            raise ValueError("line_color and background_color are the same")
+        return self
+
+
+# --------------------------------------------------------------------------- robot
+class RobotSpec(Strict):
+    """Nominal geometry: what the robot was built to be (the firmware believes it)."""
+
+    wheel_diameter_mm: PositiveMM = 60.0
+    wheel_base_mm: PositiveMM = 150.0
+    sensor_count: Annotated[int, Field(ge=3, le=32)] = 10
+    sensor_pitch_mm: PositiveMM = 12.0
+    offset_mm: float | list[float] = Field(
+        125.0, description="sensor-bar offset l ahead of the wheel axis; a list gives one run per offset"
+    )
+    rail_mm: tuple[float, float] = Field((40.0, 220.0), description="range the bar can slide on its rail")
+    length_mm: PositiveMM = Field(297.0, description="outline length (A4 rule), wheel axis to the rear")
+    width_mm: PositiveMM = 210.0
+    rear_overhang_mm: float = 40.0
+    encoder_counts_per_rev: Annotated[int, Field(gt=0)] = 40960
+
+    @field_validator("offset_mm")
+    @classmethod
+    def _offsets_nonempty(cls, v: float | list[float]) -> float | list[float]:
+        if isinstance(v, list) and not v:
+            raise ValueError("offset list is empty")
+        return v
+
+    @model_validator(mode="after")
+    def _offsets_on_rail(self) -> "RobotSpec":
+        lo, hi = self.rail_mm
+        if lo >= hi:
+            raise ValueError("rail_mm must be (min, max) with min < max")
+        for off in self.offsets_mm:
+            if not lo <= off <= hi:
+                raise ValueError(f"offset {off:g} mm is outside the bar's rail [{lo:g}, {hi:g}] mm")
+        return self
+
+    @property
+    def offsets_mm(self) -> list[float]:
+        return list(self.offset_mm) if isinstance(self.offset_mm, list) else [self.offset_mm]
+
+
+# --------------------------------------------------------------------------- plant
+class MotorSpec(Strict):
+    """Pololu 10:1 Micro Metal Gearmotor HPCB 6 V (published figures at 6 V)."""
+
+    rated_voltage_v: PositiveMM = 6.0
+    free_speed_rpm: PositiveMM = 3000.0
+    free_current_a: Annotated[float, Field(ge=0)] = 0.07
+    stall_torque_nm: PositiveMM = 0.0155  # 0.16 kg·cm
+    stall_current_a: PositiveMM = 1.5
+    gear_ratio: PositiveMM = 10.0
+    current_limit_a: PositiveMM = 1.5
+    rotor_inertia_kgm2: PositiveMM = 1.0e-7
+    backlash_deg: Annotated[float, Field(ge=0, description="free play at the wheel")] = 1.0
+
+
+class BatterySpec(Strict):
+    voltage_v: PositiveMM = 7.4
+    internal_resistance_ohm: Annotated[float, Field(ge=0)] = 0.0
+    adc_divider: PositiveMM = 3.0
+
+
+class TyreSpec(Strict):
+    mu_lateral: PositiveMM = 0.8
+    mu_longitudinal: PositiveMM = 0.9
+
+
+class PlantSpec(Strict):
+    """True physical values of the emulated robot."""
+
+    kind: Literal["python"] = "python"
+    mass_kg: PositiveMM = 0.30
+    yaw_inertia_kgm2: PositiveMM = 1.2e-3
+    true_wheel_diameter_mm: tuple[float, float] | None = Field(
+        None, description="(left, right) true diameters; null = nominal"
+    )
+    true_wheel_base_mm: float | None = Field(None, description="true wheel base; null = nominal")
+    motor: MotorSpec = MotorSpec()
+    battery: BatterySpec = BatterySpec()
+    tyre: TyreSpec = TyreSpec()
+
+
+# --------------------------------------------------------------------------- sensors and noise
+class ReflectanceSpec(Strict):
+    """KTIR0711S reflective opto-sensors read by a 12-bit ADC."""
+
+    footprint_radius_mm: PositiveMM = 3.0
+    height_mm: PositiveMM = 5.0
+    height_per_offset_mm: float = Field(0.01, description="bar height change per mm of offset from 125 mm")
+    black_counts: Annotated[float, Field(ge=0, le=4095)] = 3600.0
+    white_counts: Annotated[float, Field(ge=0, le=4095)] = 600.0
+    gain_spread: Annotated[float, Field(ge=0)] = 0.05
+    offset_spread_counts: Annotated[float, Field(ge=0)] = 40.0
+    ambient_counts: Annotated[float, Field(ge=0)] = 0.0
+
+
+class NoiseSpec(Strict):
+    adc_noise_counts: Annotated[float, Field(ge=0)] = 8.0
+    gyro_noise_dps_per_rthz: Annotated[float, Field(ge=0)] = 0.03
+    gyro_bias_dps: float = 0.5
+    gyro_scale_error: float = 0.0
+    accel_noise_mg: Annotated[float, Field(ge=0)] = 2.0
+    mag_noise_ut: Annotated[float, Field(ge=0)] = 0.5
+
+
+class FaultSpec(Strict):
+    """Faults injected by the rig (device level). Link faults belong to the targets."""
+
+    encoder_max_count_rate_hz: PositiveMM | None = Field(
+        1.5e6, description="pulses beyond this rate are lost (aliasing); null = unlimited"
+    )
+    dead_sensor: int | None = Field(None, description="index (0-based) of a sensor stuck at white")
+    actuation_latency_steps: Annotated[int, Field(ge=0)] = 0
+
+
+# --------------------------------------------------------------------------- firmware
+class FirmwareSpec(Strict):
+    """Settings of the reference firmware (thesis algorithms)."""
+
+    line_kp: float = 0.06
+    line_ki: float = 0.0
+    line_kd: float = 0.0015
+    tuned_offset_mm: PositiveMM = 200.0
+    offset_scheduling: bool = True
+    wheel_kp: float = 0.9
+    wheel_ki: float = 30.0
+    speed_window: Annotated[int, Field(ge=2, le=256)] = 16
+    odometry: Literal["thesis", "midpoint"] = "thesis"
+    gyro_heading: bool = False
+    corner_accel_mps2: PositiveMM = 5.0
+    max_accel_mps2: PositiveMM = 4.0
+    top_speed_mps: PositiveMM = 2.5
+    curvature_window_mm: PositiveMM = 50.0
+    profile: Literal["global", "per_corner"] = "global"
+    wheel_diameter_mm: float | None = Field(None, description="firmware's constant; null = robot nominal")
+    wheel_base_mm: float | None = Field(None, description="firmware's constant; null = robot nominal")
+
+
+# --------------------------------------------------------------------------- run
+class RunSpec(Strict):
+    mode: Literal["mapping", "fast", "both"] = "mapping"
+    control_rate_hz: Annotated[float, Field(gt=0, le=20000)] = 1000.0
+    mapping_speed_mps: PositiveMM = 0.5
+    time_limit_s: PositiveMM = 120.0
+    off_line_limit_mm: PositiveMM = 60.0
+    calibration_s: Annotated[float, Field(ge=0)] = 0.2
+    seeds: list[int] | int = Field(1, description="a list of seeds, or a count (seeds 1..N)")
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(self.seeds) if isinstance(self.seeds, list) else list(range(1, self.seeds + 1))
+
+    @field_validator("seeds")
+    @classmethod
+    def _seeds_ok(cls, v: list[int] | int) -> list[int] | int:
+        if isinstance(v, int) and v < 1:
+            raise ValueError("seed count must be ≥ 1")
+        if isinstance(v, list) and not v:
+            raise ValueError("seed list is empty")
+        return v
+
+
+# --------------------------------------------------------------------------- specs
+class RightAngleOscillationSpec(Strict):
+    dead_band_mm: Annotated[float, Field(ge=0)] = 2.0
+    max_sign_changes: Annotated[int, Field(ge=0)] = 1
+    max_overshoot_mm: Annotated[float, Field(ge=0)] = 15.0
+    max_settling_mm: Annotated[float, Field(ge=0)] = 400.0
+    window_mm: PositiveMM = 600.0
+
+
+class MappingErrorSpec(Strict):
+    max_mean_mm: Annotated[float, Field(ge=0)] = 50.0
+    max_max_mm: Annotated[float, Field(ge=0)] = 150.0
+
+
+class ShapeErrorSpec(Strict):
+    max_mean_mm: Annotated[float, Field(ge=0)] = 10.0
+
+
+class MapLengthErrorSpec(Strict):
+    max_pct: Annotated[float, Field(ge=0)] = 3.0
+
+
+class StaysOnLineSpec(Strict):
+    reference: Literal["sensor_bar", "outline"] = "sensor_bar"
+
+
+class VelocityProfileSpec(Strict):
+    tolerance_pct: Annotated[float, Field(ge=0)] = 10.0
+
+
+class LapTimeSpec(Strict):
+    max_s: PositiveMM = 60.0
+
+
+class SpecsSpec(Strict):
+    """Limits of the specs a run must meet; a spec left out is not judged."""
+
+    right_angle_oscillation: RightAngleOscillationSpec | None = None
+    mapping_error: MappingErrorSpec | None = None
+    shape_error: ShapeErrorSpec | None = None
+    map_length_error: MapLengthErrorSpec | None = None
+    stays_on_line: StaysOnLineSpec | None = None
+    velocity_profile: VelocityProfileSpec | None = None
+    lap_time: LapTimeSpec | None = None
+
+
+# --------------------------------------------------------------------------- scenario
+class Scenario(Strict):
+    """One scenario file (after ``extends`` has been merged)."""
+
+    schema_version: Literal[1] = SCHEMA_VERSION
+    name: str
+    description: str = ""
+    extends: str | None = Field(None, description="base file whose values this file overrides")
+    track: TrackSpec
+    robot: RobotSpec = RobotSpec()
+    plant: PlantSpec = PlantSpec()
+    sensors: ReflectanceSpec = ReflectanceSpec()
+    noise: NoiseSpec = NoiseSpec()
+    faults: FaultSpec = FaultSpec()
+    firmware: FirmwareSpec = FirmwareSpec()
+    run: RunSpec = RunSpec()
+    specs: SpecsSpec = SpecsSpec()
