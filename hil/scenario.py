@@ -7,9 +7,18 @@ generated from these models to ``hil/schema/scenario.schema.json``.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 SCHEMA_VERSION = 1
 
@@ -17,10 +26,18 @@ SCHEMA_VERSION = 1
 class Strict(BaseModel):
     """Base of every scenario model: unknown keys are rejected."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 PositiveMM = Annotated[float, Field(gt=0)]
+
+
+def _one_or_list(item: Any) -> Any:
+    """``item | list[item]``, validated as the branch the input's shape picks (one clear error, not two)."""
+    return Annotated[
+        Union[Annotated[item, Tag("one")], Annotated[list[item], Tag("list")]],
+        Discriminator(lambda v: "list" if isinstance(v, list) else "one"),
+    ]
 
 
 # --------------------------------------------------------------------------- track
@@ -52,7 +69,25 @@ class Corner(Strict):
     corner: Literal["left", "right"] = Field(description="zero-radius right angle")
 
 
-Segment = Union[Straight, Arc, Corner]
+SEGMENT_KINDS = {"straight": Straight, "arc": Arc, "corner": Corner}
+
+
+def _segment_kind(value: Any) -> str | None:
+    """Tag of a segment: the class named by its only key (``None`` when zero or several)."""
+    if isinstance(value, dict):
+        kinds = [SEGMENT_KINDS[k].__name__ for k in SEGMENT_KINDS if k in value]
+        return kinds[0] if len(kinds) == 1 else None
+    return type(value).__name__ if isinstance(value, (Straight, Arc, Corner)) else None
+
+
+Segment = Annotated[
+    Union[Annotated[Straight, Tag("Straight")], Annotated[Arc, Tag("Arc")], Annotated[Corner, Tag("Corner")]],
+    Discriminator(
+        _segment_kind,
+        custom_error_type="segment_kind",
+        custom_error_message="a segment has exactly one key: 'straight', 'arc' or 'corner'",
+    ),
+]
 
 
 class StartPose(Strict):
@@ -94,31 +129,33 @@ class RobotSpec(Strict):
     wheel_base_mm: PositiveMM = 150.0
     sensor_count: Annotated[int, Field(ge=3, le=32)] = 10
     sensor_pitch_mm: PositiveMM = 12.0
-    offset_mm: float | list[float] = Field(
+    rail_mm: tuple[float, float] = Field((40.0, 220.0), description="range the bar can slide on its rail")
+    offset_mm: _one_or_list(float) = Field(
         125.0, description="sensor-bar offset l ahead of the wheel axis; a list gives one run per offset"
     )
-    rail_mm: tuple[float, float] = Field((40.0, 220.0), description="range the bar can slide on its rail")
     length_mm: PositiveMM = Field(297.0, description="outline length (A4 rule), wheel axis to the rear")
     width_mm: PositiveMM = 210.0
     rear_overhang_mm: float = 40.0
     encoder_counts_per_rev: Annotated[int, Field(gt=0)] = 40960
 
-    @field_validator("offset_mm")
+    @field_validator("rail_mm")
     @classmethod
-    def _offsets_nonempty(cls, v: float | list[float]) -> float | list[float]:
-        if isinstance(v, list) and not v:
-            raise ValueError("offset list is empty")
+    def _rail_ordered(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if v[0] >= v[1]:
+            raise ValueError("must be [min, max] with min < max")
         return v
 
-    @model_validator(mode="after")
-    def _offsets_on_rail(self) -> "RobotSpec":
-        lo, hi = self.rail_mm
-        if lo >= hi:
-            raise ValueError("rail_mm must be (min, max) with min < max")
-        for off in self.offsets_mm:
-            if not lo <= off <= hi:
-                raise ValueError(f"offset {off:g} mm is outside the bar's rail [{lo:g}, {hi:g}] mm")
-        return self
+    @field_validator("offset_mm")
+    @classmethod
+    def _offsets_on_rail(cls, v: float | list[float], info: ValidationInfo) -> float | list[float]:
+        if isinstance(v, list) and not v:
+            raise ValueError("offset list is empty")
+        if "rail_mm" in info.data:  # absent when rail_mm itself is invalid
+            lo, hi = info.data["rail_mm"]
+            for off in v if isinstance(v, list) else [v]:
+                if not lo <= off <= hi:
+                    raise ValueError(f"offset {off:g} mm is outside the bar's rail [{lo:g}, {hi:g}] mm")
+        return v
 
     @property
     def offsets_mm(self) -> list[float]:
@@ -230,7 +267,7 @@ class RunSpec(Strict):
     time_limit_s: PositiveMM = 120.0
     off_line_limit_mm: PositiveMM = 60.0
     calibration_s: Annotated[float, Field(ge=0)] = 0.2
-    seeds: list[int] | int = Field(1, description="a list of seeds, or a count (seeds 1..N)")
+    seeds: _one_or_list(int) = Field(1, description="a list of seeds, or a count (seeds 1..N)")
 
     @property
     def seed_list(self) -> list[int]:
@@ -293,13 +330,24 @@ class SpecsSpec(Strict):
 
 
 # --------------------------------------------------------------------------- scenario
+def _base_needs_less(schema: dict[str, Any]) -> None:
+    """JSON Schema: a base file (``base: true``) need not give the required keys."""
+    schema["if"] = {"properties": {"base": {"const": True}}, "required": ["base"]}
+    schema["else"] = {"required": schema.pop("required")}
+
+
 class Scenario(Strict):
     """One scenario file (after ``extends`` has been merged)."""
+
+    model_config = ConfigDict(json_schema_extra=_base_needs_less)
 
     schema_version: Literal[1] = SCHEMA_VERSION
     name: str
     description: str = ""
-    extends: str | None = Field(None, description="base file whose values this file overrides")
+    extends: str | None = Field(None, description="base file whose values this file overrides (path relative to it)")
+    base: bool = Field(
+        False, description="this file holds shared defaults for others to extend: it may omit name and track, is not run, and the flag is not inherited"
+    )
     track: TrackSpec
     robot: RobotSpec = RobotSpec()
     plant: PlantSpec = PlantSpec()

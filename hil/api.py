@@ -1,0 +1,68 @@
+"""One call from a scenario run to its verdicts, result record and recording.
+
+Used by ``hil run``, the pytest plugin and the demo, so that all three judge and
+record a run in exactly the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from hil.errors import HilError
+from hil.evaluation import evaluate
+from hil.results import run_record
+from hil.runner import RunOutcome, RunPlan, execute
+from hil.scenario import TrackSpec
+from hil.scenario_loader import LoadedScenario, load_scenario
+from hil.specs import Verdict, judge
+
+POINT_FILE_SUFFIXES = (".tsv", ".csv", ".txt")
+
+
+@dataclass
+class RunReport:
+    outcome: RunOutcome
+    verdicts: list[Verdict]
+    metrics: dict
+    record: dict
+    recording: Path | None
+
+    @property
+    def passed(self) -> bool:
+        return self.record["passed"]
+
+    @property
+    def failures(self) -> list[Verdict]:
+        return [v for v in self.verdicts if not v.passed]
+
+
+def run_plan(plan: RunPlan, recording: Path | None = None) -> RunReport:
+    """Execute one plan, judge it, and write its ``.rrd`` when a path is given."""
+    outcome = execute(plan)
+    verdicts, metrics, _ = judge(outcome)
+    if recording is not None:
+        from hil.recording import write_recording
+
+        write_recording(outcome, evaluate(outcome), verdicts, recording)
+    return RunReport(outcome, verdicts, metrics, run_record(outcome, verdicts, metrics, recording), recording)
+
+
+def with_track(loaded: LoadedScenario, track_file: Path) -> LoadedScenario:
+    """Replace the scenario's track by a point file or by the track of another scenario file.
+
+    The start pose follows the new track's start.
+    """
+    track_file = Path(track_file)
+    if not track_file.is_file():
+        raise HilError(f"--track: no such file '{track_file}'")
+    if track_file.suffix.lower() in (".yaml", ".yml"):
+        track = load_scenario(track_file).scenario.track
+    elif track_file.suffix.lower() in POINT_FILE_SUFFIXES:
+        old = loaded.scenario.track
+        track = TrackSpec(file=str(track_file.resolve()), line_width_mm=old.line_width_mm,
+                          line_color=old.line_color, background_color=old.background_color,
+                          marker_spacing_mm=old.marker_spacing_mm)
+    else:
+        raise HilError(f"--track: '{track_file}' is neither a scenario (.yaml) nor a point file (.tsv/.csv)")
+    return replace(loaded, scenario=loaded.scenario.model_copy(update={"track": track}))

@@ -1,0 +1,97 @@
+"""``hil run SCENARIO``: run a scenario's offsets × seeds, print verdicts, write results."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from hil.api import RunReport, run_plan, with_track
+from hil.errors import HilError
+from hil.results import write_results
+from hil.runner import RunPlan, expand_runs
+from hil.scenario_loader import load_scenario
+from hil.targets import make_target
+
+DEFAULT_OUT = Path("out")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="run a scenario against a target and judge its specs",
+                       description="Run a scenario (one run per offset × seed) and print the verdicts. "
+                                   "Exit 0 all specs pass, 1 a spec failed, 2 bad input.")
+    p.add_argument("scenario", type=Path, help="scenario YAML file")
+    p.add_argument("--target", default="ref", help="firmware target (default: ref, the reference firmware)")
+    p.add_argument("--offset", type=float, metavar="MM", help="run only this sensor-bar offset (mm)")
+    p.add_argument("--seed", type=int, metavar="N", help="run only this seed")
+    p.add_argument("--track", type=Path, metavar="FILE", help="replace the track by a point file or a scenario's track")
+    p.add_argument("--json", type=Path, metavar="FILE", help="write the results file")
+    rec = p.add_mutually_exclusive_group()
+    rec.add_argument("--rerun", type=Path, metavar="FILE", help="recording path (.rrd); several runs get a suffix")
+    rec.add_argument("--no-rerun", action="store_true", help="do not write Rerun recordings")
+    p.set_defaults(func=main)
+
+
+def recording_path(plan: RunPlan, requested: Path | None, several: bool) -> Path:
+    """Where a run's ``.rrd`` goes: the requested file, suffixed when several runs share it."""
+    stem = f"l{plan.offset_mm:g}-s{plan.seed}"
+    if requested is None:
+        safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", plan.loaded.scenario.name)
+        return DEFAULT_OUT / safe / f"{stem}.rrd"
+    return requested.with_name(f"{requested.stem}-{stem}{requested.suffix or '.rrd'}") if several else requested
+
+
+def plans_from_args(args) -> list[RunPlan]:
+    loaded = load_scenario(args.scenario)
+    if args.track is not None:
+        loaded = with_track(loaded, args.track)
+    make_target(args.target).close()  # bad target text fails before any run
+    offsets = [args.offset] if args.offset is not None else None
+    if args.offset is not None:
+        lo, hi = loaded.scenario.robot.rail_mm
+        if not lo <= args.offset <= hi:
+            raise HilError(f"--offset: {args.offset:g} mm is outside the bar's rail [{lo:g}, {hi:g}] mm")
+    seeds = [args.seed] if args.seed is not None else None
+    return expand_runs(loaded, args.target, offsets, seeds)
+
+
+def verdict_table(report: RunReport) -> Table:
+    plan, outcome = report.outcome.plan, report.outcome
+    status = "PASS" if report.passed else "FAIL"
+    table = Table(title=f"{plan.label}  {status}  ({outcome.identity.name} {outcome.identity.version})",
+                  title_justify="left")
+    for col in ("spec", "value", "limit", "unit", "where", "verdict"):
+        table.add_column(col, justify="right" if col in ("value", "limit") else "left")
+    for v in report.verdicts:
+        where = f"s={v.where_s_m:.2f} m" if v.where_s_m is not None else ""
+        if v.where_t_s is not None:
+            where += f" t={v.where_t_s:.2f} s"
+        table.add_row(f"{v.name}.{v.measurement}", f"{v.value:.4g}", f"≤ {v.limit:.4g}", v.unit, where,
+                      "[green]PASS[/]" if v.passed else "[red]FAIL[/]")
+    return table
+
+
+def main(args) -> int:
+    plans = plans_from_args(args)
+    console = Console()
+    records, reports = [], []
+    complete = False
+    try:
+        for plan in plans:
+            rec = None if args.no_rerun else recording_path(plan, args.rerun, len(plans) > 1)
+            report = run_plan(plan, rec)
+            reports.append(report)
+            records.append(report.record)
+            console.print(verdict_table(report))
+            timing = report.record["timing"]
+            console.print(f"  {timing['steps']} steps, {timing['sim_time_s']:.2f} s simulated in "
+                          f"{timing['wall_time_s']:.2f} s wall" + (f", recording {rec}" if rec else ""))
+            if report.outcome.interrupted:
+                raise KeyboardInterrupt
+        complete = True
+    finally:
+        if args.json is not None:
+            write_results(args.json, records, complete)
+    return 0 if all(r.passed for r in reports) else 1

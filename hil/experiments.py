@@ -1,0 +1,72 @@
+"""The thesis experiments (chapter 5) as batches of runs, and their summary plot.
+
+Runs are independent and seeded, so running them in a process pool gives the
+same records as running them one by one.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from hil.runner import RunPlan
+
+
+def _run_one(args: tuple[RunPlan, Path | None]) -> dict:
+    from hil.api import run_plan
+
+    plan, recording = args
+    return run_plan(plan, recording).record
+
+
+def run_batch(plans: list[RunPlan], recordings: list[Path | None], workers: int | None = None) -> list[dict]:
+    """Result records of ``plans`` in order, on up to ``workers`` processes."""
+    workers = workers or min(len(plans), os.cpu_count() or 1)
+    jobs = list(zip(plans, recordings))
+    if workers <= 1 or len(plans) <= 1:
+        return [_run_one(job) for job in jobs]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(_run_one, jobs))
+
+
+def by_offset(records: list[dict], metric: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Offsets, the mean of ``metric`` over seeds, and the standard deviation of that mean."""
+    groups: dict[float, list[float]] = defaultdict(list)
+    for rec in records:
+        value = rec["metrics"].get(metric)
+        if value is not None:
+            groups[rec["offset_mm"]].append(value)
+    offsets = np.array(sorted(groups))
+    means = np.array([np.mean(groups[o]) for o in offsets])
+    sem = np.array([np.std(groups[o], ddof=1) / np.sqrt(len(groups[o])) if len(groups[o]) > 1 else 0.0
+                    for o in offsets])
+    return offsets, means, sem
+
+
+def summary_plot(sweep: list[dict], profile: list[dict], path: Path) -> Path:
+    """Mapping and shape error vs offset with error bars (Fig. 5.6/5.8) and corner speed vs offset."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    panels = (
+        (sweep, "mapping_error_mean_mm", "mean mapping error [mm]", "Mapping error vs offset (5.2, Fig. 5.6)"),
+        (sweep, "shape_error_mean_mm", "mean shape error [mm]", "Shape error vs offset (Fig. 5.8)"),
+        (profile, "corner_speed_mps", "corner speed v_z,max [m/s]", "Corner speed vs offset (eq. 4.1)"),
+    )
+    for ax, (records, metric, ylabel, title) in zip(axes, panels):
+        off, mean, sem = by_offset(records, metric)
+        ax.errorbar(off, mean, yerr=sem, marker="o", capsize=4)
+        ax.set(xlabel="sensor-bar offset l [mm]", ylabel=ylabel, title=title)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

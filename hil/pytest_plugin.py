@@ -1,0 +1,142 @@
+"""pytest plugin (``pytest11`` entry point ``hil``): scenario files as test items.
+
+Scenario files under the folders given by ``--hil-scenarios`` (or the ini option
+``hil_scenarios``) become one item per offset × seed × target. Options:
+``--hil-target`` (repeatable, default ``ref``), ``--hil-rerun-dir`` (write one
+``.rrd`` per item), ``--hil-results`` (a results file of every item, also under
+pytest-xdist). The ``hil_run`` fixture runs a scenario from a Python test.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from hil.errors import HilError
+
+_RECORD_KEY = "hil_record"
+_PENDING: list[dict] = []  # result records of finished items, on the controller
+
+
+def pytest_addoption(parser) -> None:
+    group = parser.getgroup("hil", "line-follower HIL rig")
+    group.addoption("--hil-scenarios", action="append", default=None, metavar="DIR",
+                    help="collect scenario YAML files under DIR as test items")
+    group.addoption("--hil-target", action="append", default=None, metavar="TARGET",
+                    help="target(s) to run scenario items against (default: ref)")
+    group.addoption("--hil-rerun-dir", default=None, metavar="DIR", help="write a .rrd per scenario item")
+    group.addoption("--hil-results", default=None, metavar="FILE", help="write a results file of all items")
+    parser.addini("hil_scenarios", "folders of scenario files to collect", type="paths", default=[])
+
+
+def pytest_configure(config) -> None:
+    config.addinivalue_line("markers", "hil: a scenario run of the HIL rig")
+
+
+def _scenario_dirs(config) -> list[Path]:
+    cli = config.getoption("hil_scenarios")
+    dirs = [Path(d) for d in cli] if cli else list(config.getini("hil_scenarios"))
+    return [d.resolve() for d in dirs]
+
+
+def pytest_collect_file(parent, file_path: Path):
+    if file_path.suffix not in (".yaml", ".yml"):
+        return None
+    dirs = _scenario_dirs(parent.config)
+    if any(file_path.resolve().is_relative_to(d) for d in dirs):
+        return ScenarioFile.from_parent(parent, path=file_path)
+    return None
+
+
+class ScenarioFile(pytest.File):
+    def collect(self):
+        from hil.runner import expand_runs
+        from hil.scenario_loader import load_scenario
+
+        try:
+            loaded = load_scenario(self.path)
+        except HilError as err:
+            raise self.CollectError(str(err)) from None
+        if not loaded.scenario.specs.model_dump(exclude_none=True):
+            return  # a base file of shared defaults, not a test
+        targets = self.config.getoption("hil_target") or ["ref"]
+        for target in targets:
+            for plan in expand_runs(loaded, target):
+                name = f"l{plan.offset_mm:g}-s{plan.seed}-{target}"
+                yield ScenarioItem.from_parent(self, name=name, plan=plan)
+
+
+class ScenarioFailure(Exception):
+    """A scenario item whose verdicts failed."""
+
+
+class ScenarioItem(pytest.Item):
+    def __init__(self, *, plan, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.plan = plan
+        self.add_marker("hil")
+
+    def runtest(self) -> None:
+        from hil.api import run_plan
+
+        rerun_dir = self.config.getoption("hil_rerun_dir")
+        recording = None
+        if rerun_dir:
+            safe = self.nodeid.replace("/", "_").replace("::", "__")
+            recording = Path(rerun_dir) / f"{safe}.rrd"
+        report = run_plan(self.plan, recording)
+        self.user_properties.append((_RECORD_KEY, json.dumps(report.record)))
+        if not report.passed:
+            lines = [v.describe() for v in report.failures]
+            if not report.outcome.completed:
+                lines.insert(0, f"run did not complete: {[lap.stop_reason for lap in report.outcome.laps]}")
+            if recording:
+                lines.append(f"recording: {recording}")
+            raise ScenarioFailure("\n".join(lines))
+
+    def repr_failure(self, excinfo):
+        if isinstance(excinfo.value, (ScenarioFailure, HilError)):
+            return f"{self.plan.label} failed:\n{excinfo.value}"
+        return super().repr_failure(excinfo)
+
+    def reportinfo(self):
+        return self.path, 0, f"scenario {self.plan.label}"
+
+
+def pytest_runtest_logreport(report) -> None:
+    """Collect result records on the controller (works across pytest-xdist workers)."""
+    if report.when != "call":
+        return
+    for key, value in getattr(report, "user_properties", ()):
+        if key == _RECORD_KEY:
+            _PENDING.append(json.loads(value))
+
+
+def pytest_sessionfinish(session) -> None:
+    path = session.config.getoption("hil_results")
+    if not path or hasattr(session.config, "workerinput"):
+        return
+    from hil.results import write_results
+
+    write_results(Path(path), list(_PENDING), complete=session.shouldstop is False and session.shouldfail is False)
+
+
+@pytest.fixture
+def hil_run():
+    """Run a scenario from a test: ``hil_run(path, offset_mm=None, seed=None, target="ref")`` → ``RunReport``.
+
+    The report holds the verdicts, the metrics and ``report.outcome.trace``.
+    """
+    from hil.api import run_plan
+    from hil.runner import expand_runs
+    from hil.scenario_loader import load_scenario
+
+    def run(path, offset_mm: float | None = None, seed: int | None = None, target: str = "ref", recording=None):
+        loaded = load_scenario(Path(path))
+        plan = expand_runs(loaded, target, None if offset_mm is None else [offset_mm],
+                           None if seed is None else [seed])[0]
+        return run_plan(plan, recording)
+
+    return run

@@ -1,0 +1,200 @@
+"""The lockstep runner: world → SensorFrame → target → ActuatorFrame → world.
+
+The rig owns time: every control tick the world is sensed, the frame goes to the
+target, the command comes back (optionally delayed by ``faults.actuation_latency_steps``)
+and the plant integrates one control period. A run is calibration, then the
+mapping lap and/or the fast lap, as ``run.mode`` says.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from device_models.frames import ActuatorFrame
+from device_models.track import Track, build_track
+from device_models.world import World
+from firmware_ref.config import FirmwareConfig
+from hil.scenario_loader import LoadedScenario
+from hil.targets import FirmwareIdentity, Target, make_target
+from hil.trace import Trace, TraceRecorder
+
+LAP_END_TOLERANCE_M = 0.005
+PROGRESS_JUMP_M = 0.1  # a larger change of nearest-point arc length in one step is a crossing, not motion
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """One run: a scenario at one offset and seed against one target."""
+
+    loaded: LoadedScenario
+    offset_mm: float
+    seed: int
+    target: str = "ref"
+
+    @property
+    def label(self) -> str:
+        return f"{self.loaded.scenario.name}[l={self.offset_mm:g}mm,seed={self.seed},{self.target}]"
+
+
+@dataclass
+class LapResult:
+    phase: str
+    completed: bool
+    stop_reason: str  # "lap_done", "off_line", "time_limit", "interrupted"
+    t_start_s: float
+    t_end_s: float
+    steps: int
+
+    @property
+    def time_s(self) -> float:
+        return self.t_end_s - self.t_start_s
+
+
+@dataclass
+class RunOutcome:
+    plan: RunPlan
+    track: Track
+    identity: FirmwareIdentity
+    trace: Trace
+    laps: list[LapResult]
+    start_pose: tuple[float, float, float]
+    wall_time_s: float
+    interrupted: bool = False
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def completed(self) -> bool:
+        return not self.interrupted and bool(self.laps) and all(lap.completed for lap in self.laps)
+
+    def lap(self, phase: str) -> LapResult | None:
+        return next((lap for lap in self.laps if lap.phase == phase), None)
+
+
+def expand_runs(loaded: LoadedScenario, target: str = "ref", offsets_mm=None, seeds=None) -> list[RunPlan]:
+    """One plan per offset × seed (the scenario's lists unless overridden)."""
+    scenario = loaded.scenario
+    offsets = offsets_mm if offsets_mm is not None else scenario.robot.offsets_mm
+    seed_list = seeds if seeds is not None else scenario.run.seed_list
+    return [RunPlan(loaded, float(off), int(seed), target) for off in offsets for seed in seed_list]
+
+
+class _LatencyLine:
+    """Delays commands by a fixed number of steps (zero-order hold of the initial zero)."""
+
+    def __init__(self, steps: int) -> None:
+        self._queue = deque((0, 0, False) for _ in range(steps))
+        self._out = ActuatorFrame()
+
+    def __call__(self, cmd: ActuatorFrame) -> ActuatorFrame:
+        self._queue.append((cmd.duty_left, cmd.duty_right, cmd.brake))
+        out = self._out
+        out.duty_left, out.duty_right, out.brake = self._queue.popleft()
+        return out
+
+
+def robot_start_pose(track: Track, offset_m: float) -> tuple[float, float, float]:
+    """Wheel-axis pose that puts the sensor-bar centre on the track's first point."""
+    x, y, theta = track.start_pose()
+    return x - offset_m * math.cos(theta), y - offset_m * math.sin(theta), theta
+
+
+def execute(plan: RunPlan, track: Track | None = None, target: Target | None = None) -> RunOutcome:
+    """Run one plan to the end; Ctrl-C ends it early with ``interrupted`` set."""
+    scenario = plan.loaded.scenario
+    track = track or build_track(scenario.track, plan.loaded.base_dir)
+    rng = np.random.default_rng(plan.seed)
+    world = World(scenario, track, plan.offset_mm, rng)
+    target = target or make_target(plan.target)
+    recorder = TraceRecorder()
+    start = robot_start_pose(track, plan.offset_mm / 1000.0)
+    laps: list[LapResult] = []
+    wall0 = time.perf_counter()
+    interrupted = False
+    identity = FirmwareIdentity(target.name, "unknown", "unknown")
+    try:
+        identity = target.open(FirmwareConfig.from_scenario(scenario, plan.offset_mm))
+        phases = {"mapping": ["mapping"], "fast": ["fast"], "both": ["mapping", "fast"]}[scenario.run.mode]
+        _calibrate(world, target, recorder, start, scenario)
+        for phase in phases:
+            world.reset(*start)
+            lap = _drive_lap(phase, world, target, recorder, track, scenario)
+            laps.append(lap)
+            target.set_mode("idle")
+            if not lap.completed:
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        maps = {}
+        if not interrupted:
+            maps["firmware"] = target.export_map()
+        target.close()
+    wall = time.perf_counter() - wall0
+    meta = {"offset_mm": plan.offset_mm, "seed": plan.seed, "control_rate_hz": scenario.run.control_rate_hz}
+    trace = recorder.finish(maps, meta)
+    return RunOutcome(plan, track, identity, trace, laps, start, wall, interrupted)
+
+
+def _calibrate(world: World, target: Target, recorder: TraceRecorder, start, scenario) -> None:
+    """Robot at rest over the bare background: λ of eq. 2.3 and the gyro bias."""
+    world.reset(*start)
+    world.surface_override = "background"
+    target.set_mode("calibrate")
+    steps = int(round(scenario.run.calibration_s * scenario.run.control_rate_hz))
+    frame = world.sense()
+    record = recorder.recorder("calibrate", world, frame, target)
+    step, sense, actuate = target.step, world.sense, world.actuate
+    for _ in range(steps):
+        sense()
+        cmd = step(frame)
+        record(cmd, 0.0)
+        actuate(cmd)
+    world.surface_override = None
+
+
+def _drive_lap(phase: str, world: World, target: Target, recorder: TraceRecorder, track: Track, scenario) -> LapResult:
+    """Drive one lap in lockstep until the lap is done or a stop condition fires."""
+    run = scenario.run
+    rate = run.control_rate_hz
+    max_steps = int(run.time_limit_s * rate)
+    off_limit = run.off_line_limit_mm / 1000.0
+    lap_len = track.length_m - (0.0 if track.closed else LAP_END_TOLERANCE_M)
+    half = track.length_m / 2.0
+    latency = scenario.faults.actuation_latency_steps
+    delay = _LatencyLine(latency) if latency else None
+
+    target.set_mode(phase)
+    truth = world.truth
+    frame = world.sense()
+    record = recorder.recorder(phase, world, frame, target)
+    step, sense, actuate = target.step, world.sense, world.actuate
+    t0 = truth.t_s
+    s_prev = truth.s_m
+    progress = 0.0
+    reason = "time_limit"
+    n = 0
+    for n in range(1, max_steps + 1):
+        sense()
+        cmd = step(frame)
+        record(cmd, progress)
+        actuate(delay(cmd) if delay else cmd)
+        s = truth.s_m
+        ds = s - s_prev
+        s_prev = s
+        if ds < -half and track.closed:
+            ds += track.length_m
+        if -PROGRESS_JUMP_M < ds < PROGRESS_JUMP_M:
+            progress += ds
+        if progress >= lap_len:
+            reason = "lap_done"
+            break
+        lateral = truth.bar_lateral_m
+        if not -off_limit <= lateral <= off_limit:
+            reason = "off_line"
+            break
+    return LapResult(phase, reason == "lap_done", reason, t0, truth.t_s, n)

@@ -1,0 +1,34 @@
+"""``--target ref``: the reference firmware, in-process."""
+
+from __future__ import annotations
+
+from firmware_ref.firmware import ReferenceFirmware
+from hil.errors import HilError
+from hil.targets.base import FirmwareIdentity, Target
+
+
+class RefTarget(Target):
+    name = "ref"
+
+    def __init__(self, options: str = "") -> None:
+        if options:
+            raise HilError(f"--target ref takes no options, got 'ref:{options}'")
+        self._fw = ReferenceFirmware()
+        self.step = self._fw.step  # bound once: the hot path skips a call layer
+
+    def open(self, config) -> FirmwareIdentity:
+        self._fw.reset(config)
+        return FirmwareIdentity(self._fw.name, self._fw.version, self._fw.build_id)
+
+    def set_mode(self, mode: str) -> None:
+        self._fw.set_mode(mode)
+
+    def step(self, frame):  # replaced per instance by the firmware's bound step
+        return self._fw.step(frame)
+
+    @property
+    def telemetry(self):
+        return self._fw.telemetry
+
+    def export_map(self):
+        return self._fw.export_map()

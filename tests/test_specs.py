@@ -1,0 +1,73 @@
+"""Specs on constructed traces where the answer is known."""
+
+import numpy as np
+import pytest
+
+from hil.evaluation import map_to_world, mapping_error_curve
+from hil.specs import Verdict, corner_response, profile_violations
+
+
+def test_clean_corner_passes():
+    s = np.linspace(0, 0.6, 601)
+    lateral = 0.010 * np.exp(-s / 0.05)  # one-sided decay, no overshoot
+    r = corner_response(s, lateral, dead_band=0.002)
+    assert r.sign_changes == 0
+    assert r.overshoot_m == 0.0
+    assert r.settling_m == pytest.approx(0.05 * np.log(5), abs=2e-3)  # 10 mm → 2 mm
+
+
+def test_known_overshoot_and_oscillation():
+    s = np.linspace(0, 0.6, 6001)
+    lateral = 0.010 * np.exp(-s / 0.3) * np.cos(2 * np.pi * s / 0.2)  # period 0.2 m
+    r = corner_response(s, lateral, dead_band=0.002)
+    first_trough = 0.010 * np.exp(-0.1 / 0.3)
+    assert r.overshoot_m == pytest.approx(np.max(-lateral), rel=1e-9)
+    assert r.overshoot_m == pytest.approx(first_trough, rel=1e-2)
+    assert r.sign_changes >= 4
+    assert s[r.worst_index] == pytest.approx(0.1, abs=5e-3)
+
+
+def test_dead_band_ignores_small_chatter():
+    s = np.linspace(0, 0.6, 601)
+    lateral = 0.001 * np.sin(2 * np.pi * s / 0.05)
+    r = corner_response(s, lateral, dead_band=0.002)
+    assert r.sign_changes == 0 and r.settling_m == 0.0
+
+
+def test_mapping_error_of_a_shifted_map_is_the_shift():
+    ref_s = np.linspace(0, 2.0, 201)
+    ref_xy = np.column_stack((ref_s, np.zeros_like(ref_s)))
+    map_s = np.linspace(0, 2.0, 57)
+    shifted = np.column_stack((map_s, np.full_like(map_s, 0.007)))
+    err = mapping_error_curve(shifted, map_s, ref_xy, ref_s)
+    assert np.allclose(err, 0.007)
+
+
+def test_mapping_error_uses_equal_line_length_not_nearest_point():
+    ref_s = np.linspace(0, 2.0, 201)
+    ref_xy = np.column_stack((ref_s, np.zeros_like(ref_s)))
+    map_s = np.linspace(0, 1.0, 11)
+    on_line_but_late = np.column_stack((map_s + 0.02, np.zeros_like(map_s)))  # time-parametrisation error
+    err = mapping_error_curve(on_line_but_late, map_s, ref_xy, ref_s)
+    assert np.allclose(err, 0.02)
+
+
+def test_map_to_world_rotates_and_translates():
+    xy = map_to_world(np.array([1.0]), np.array([0.0]), (2.0, 3.0, np.pi / 2))
+    assert np.allclose(xy, [[2.0, 4.0]])
+
+
+def test_profile_violations_hand_worked():
+    # v = 1 m/s on K = 4 1/m with a_d = 5 → v²K/a = 0.8; accel from 0 to 1 m/s over 0.25 m → v dv/ds = 2 m/s²
+    s = np.array([0.0, 0.25, 0.5])
+    v = np.array([0.0, 1.0, 1.0])
+    k = np.array([0.0, 0.0, 4.0])
+    lateral, longitudinal, i = profile_violations(s, v, k, a_corner=5.0, a_long=4.0)
+    assert lateral == pytest.approx(0.8)
+    assert longitudinal == pytest.approx(0.5)
+    assert i == 2
+
+
+def test_verdict_reads_like_a_measurement():
+    v = Verdict("right_angle_oscillation", "overshoot_mm", False, 4.1, 3.0, "mm", 2.35, 4.7)
+    assert v.describe() == "right_angle_oscillation.overshoot_mm = 4.1 mm, limit ≤ 3 mm, FAIL at s = 2.35 m"
