@@ -10,12 +10,15 @@ from __future__ import annotations
 FRAME_LAYOUT_VERSION = 1
 
 ADC_MAX = 4095          # 12-bit ADC
+ADC_VREF_V = 3.3        # STM32 ADC reference: counts = V / ADC_VREF_V · 4095
 ENCODER_MODULUS = 1 << 16  # STM32 timer in encoder mode, 16-bit counter
 DUTY_MAX = 10000        # |duty| ≤ 10000 ↔ ±100.00 % PWM
 GYRO_DPS_PER_DIGIT = 8.75e-3      # L3GD20 at ±250 °/s
 ACCEL_G_PER_DIGIT = 0.061e-3      # LSM303C at ±2 g
 MAG_UT_PER_DIGIT = 0.058          # LSM303C magnetometer, 0.58 mgauss/digit
 VBAT_ADC_MAX = 4095
+I16_MIN, I16_MAX = -(1 << 15), (1 << 15) - 1  # IMU output registers
+TIMESTAMP_MODULUS = 1 << 32       # t_us is a u32
 
 
 class SensorFrame:

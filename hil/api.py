@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from device_models.track import build_track
 from hil.errors import HilError
 from hil.evaluation import evaluate
 from hil.results import run_record
@@ -57,12 +58,14 @@ def with_track(loaded: LoadedScenario, track_file: Path) -> LoadedScenario:
     if not track_file.is_file():
         raise HilError(f"--track: no such file '{track_file}'")
     if track_file.suffix.lower() in (".yaml", ".yml"):
-        track = load_scenario(track_file).scenario.track
+        other = load_scenario(track_file)
+        spec, track = other.scenario.track, other.track
     elif track_file.suffix.lower() in POINT_FILE_SUFFIXES:
         old = loaded.scenario.track
-        track = TrackSpec(file=str(track_file.resolve()), line_width_mm=old.line_width_mm,
-                          line_color=old.line_color, background_color=old.background_color,
-                          marker_spacing_mm=old.marker_spacing_mm)
+        spec = TrackSpec(file=str(track_file.resolve()), line_width_mm=old.line_width_mm,
+                         line_color=old.line_color, background_color=old.background_color,
+                         marker_spacing_mm=old.marker_spacing_mm)
+        track = build_track(spec, track_file.parent)
     else:
         raise HilError(f"--track: '{track_file}' is neither a scenario (.yaml) nor a point file (.tsv/.csv)")
-    return replace(loaded, scenario=loaded.scenario.model_copy(update={"track": track}))
+    return replace(loaded, scenario=loaded.scenario.model_copy(update={"track": spec}), track=track)

@@ -47,6 +47,7 @@ class RunEvaluation:
     shape_error: np.ndarray | None     # distance to the nearest reference point, m
     map_length_error_pct: float | None
     profile: dict | None               # planned fast-lap profile: s, v, k
+    corner_speed_mps: float | None     # the firmware's global corner speed (4.1)
     max_lateral_accel_mps2: float
     max_lateral_accel_s: float | None
 
@@ -65,6 +66,7 @@ class RunEvaluation:
             "map_length_error_pct": self.map_length_error_pct,
             "max_lateral_error_mm": 1e3 * self.max_lateral_m,
             "max_lateral_accel_mps2": self.max_lateral_accel_mps2,
+            "corner_speed_mps": self.corner_speed_mps,
         }
 
     def curves(self) -> dict[str, np.ndarray]:
@@ -110,10 +112,11 @@ def evaluate(outcome) -> RunEvaluation:
         true_len = float(lap_s[-1]) if lap_s.size else track.length_m
         length_err = 100.0 * abs(float(map_s[-1]) - true_len) / max(true_len, 1e-9)
 
-    profile = None
-    if fw_map is not None and getattr(fw_map, "profile_s", None) is not None and len(fw_map.profile_s):
+    profile, v_corner = None, None
+    if fw_map is not None and len(fw_map.profile_s):
         profile = {"s": np.asarray(fw_map.profile_s, float), "v": np.asarray(fw_map.profile_v, float),
                    "k": np.asarray(fw_map.profile_k, float)}
+        v_corner = float(fw_map.v_corner_mps) if math.isfinite(fw_map.v_corner_mps) else None
 
     fast_sel = trace.lap("fast") if fast else sel
     a_lat = np.abs(trace.truth["v"][fast_sel] * trace.truth["omega"][fast_sel])
@@ -130,6 +133,6 @@ def evaluate(outcome) -> RunEvaluation:
         bar_half_width_m=bar_half, outline_half_width_m=robot.width_mm / 2e3,
         lap_time_s=float(lap_time), mapping_time_s=mapping.time_s if mapping else None,
         map_xy=map_xy, map_s=map_s, map_t=map_t, mapping_error=err, shape_error=shape,
-        map_length_error_pct=length_err, profile=profile,
+        map_length_error_pct=length_err, profile=profile, corner_speed_mps=v_corner,
         max_lateral_accel_mps2=a_max, max_lateral_accel_s=a_s,
     )

@@ -53,13 +53,13 @@ def pytest_collect_file(parent, file_path: Path):
 class ScenarioFile(pytest.File):
     def collect(self):
         from hil.runner import expand_runs
-        from hil.scenario_loader import load_scenario
+        from hil.scenario_loader import check_file
 
         try:
-            loaded = load_scenario(self.path)
+            loaded = check_file(self.path)
         except HilError as err:
             raise self.CollectError(str(err)) from None
-        if not loaded.scenario.specs.model_dump(exclude_none=True):
+        if loaded is None:
             return  # a base file of shared defaults, not a test
         targets = self.config.getoption("hil_target") or ["ref"]
         for target in targets:

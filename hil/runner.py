@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from device_models.frames import ActuatorFrame
-from device_models.track import Track, build_track
+from device_models.track import Track
 from device_models.world import World
 from firmware_ref.config import FirmwareConfig
 from hil.scenario_loader import LoadedScenario
@@ -106,7 +106,7 @@ def robot_start_pose(track: Track, offset_m: float) -> tuple[float, float, float
 def execute(plan: RunPlan, track: Track | None = None, target: Target | None = None) -> RunOutcome:
     """Run one plan to the end; Ctrl-C ends it early with ``interrupted`` set."""
     scenario = plan.loaded.scenario
-    track = track or build_track(scenario.track, plan.loaded.base_dir)
+    track = track or plan.loaded.track
     rng = np.random.default_rng(plan.seed)
     world = World(scenario, track, plan.offset_mm, rng)
     target = target or make_target(plan.target)

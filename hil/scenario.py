@@ -40,6 +40,10 @@ def _one_or_list(item: Any) -> Any:
     ]
 
 
+FloatOrList = _one_or_list(float)
+IntOrList = _one_or_list(int)
+
+
 # --------------------------------------------------------------------------- track
 class StraightSpec(Strict):
     length_mm: PositiveMM
@@ -112,8 +116,10 @@ class TrackSpec(Strict):
 
     @model_validator(mode="after")
     def _one_source(self) -> "TrackSpec":
-        if (self.segments is None) == (self.file is None):
-            raise ValueError("give exactly one of 'segments' or 'file'")
+        if self.segments is not None and self.file is not None:
+            raise ValueError("give 'segments' or 'file', not both")
+        if self.segments is None and self.file is None:
+            raise ValueError("give 'segments' (inline) or 'file' (a point file)")
         if self.segments is not None and not self.segments:
             raise ValueError("'segments' is empty")
         if self.line_color == self.background_color:
@@ -130,7 +136,7 @@ class RobotSpec(Strict):
     sensor_count: Annotated[int, Field(ge=3, le=32)] = 10
     sensor_pitch_mm: PositiveMM = 12.0
     rail_mm: tuple[float, float] = Field((40.0, 220.0), description="range the bar can slide on its rail")
-    offset_mm: _one_or_list(float) = Field(
+    offset_mm: FloatOrList = Field(
         125.0, description="sensor-bar offset l ahead of the wheel axis; a list gives one run per offset"
     )
     length_mm: PositiveMM = Field(297.0, description="outline length (A4 rule), wheel axis to the rear")
@@ -198,6 +204,10 @@ class PlantSpec(Strict):
         None, description="(left, right) true diameters; null = nominal"
     )
     true_wheel_base_mm: float | None = Field(None, description="true wheel base; null = nominal")
+    wheel_inertia_kgm2: PositiveMM = Field(8.0e-6, description="one wheel with its tyre (60 mm, ~18 g)")
+    earth_field_ut: tuple[float, float, float] = Field(
+        (19.9, 0.0, -45.7), description="geomagnetic field in the world frame (x, y, z up), µT; default Wrocław"
+    )
     motor: MotorSpec = MotorSpec()
     battery: BatterySpec = BatterySpec()
     tyre: TyreSpec = TyreSpec()
@@ -267,7 +277,7 @@ class RunSpec(Strict):
     time_limit_s: PositiveMM = 120.0
     off_line_limit_mm: PositiveMM = 60.0
     calibration_s: Annotated[float, Field(ge=0)] = 0.2
-    seeds: _one_or_list(int) = Field(1, description="a list of seeds, or a count (seeds 1..N)")
+    seeds: IntOrList = Field(1, description="a list of seeds, or a count (seeds 1..N)")
 
     @property
     def seed_list(self) -> list[int]:
@@ -344,9 +354,9 @@ class Scenario(Strict):
     schema_version: Literal[1] = SCHEMA_VERSION
     name: str
     description: str = ""
-    extends: str | None = Field(None, description="base file whose values this file overrides (path relative to it)")
+    extends: str | None = Field(None, description="base file (path relative to this one) that this file overrides")
     base: bool = Field(
-        False, description="this file holds shared defaults for others to extend: it may omit name and track, is not run, and the flag is not inherited"
+        False, description="a base file of shared defaults: may omit name and track, is not run; not inherited"
     )
     track: TrackSpec
     robot: RobotSpec = RobotSpec()

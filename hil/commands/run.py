@@ -62,8 +62,9 @@ def verdict_table(report: RunReport) -> Table:
     status = "PASS" if report.passed else "FAIL"
     table = Table(title=f"{plan.label}  {status}  ({outcome.identity.name} {outcome.identity.version})",
                   title_justify="left")
-    for col in ("spec", "value", "limit", "unit", "where", "verdict"):
-        table.add_column(col, justify="right" if col in ("value", "limit") else "left")
+    table.add_column("spec", no_wrap=True, min_width=38)
+    for col in ("value", "limit", "unit", "where", "verdict"):
+        table.add_column(col, justify="right" if col in ("value", "limit") else "left", no_wrap=True)
     for v in report.verdicts:
         where = f"s={v.where_s_m:.2f} m" if v.where_s_m is not None else ""
         if v.where_t_s is not None:

@@ -1,0 +1,685 @@
+"""Track geometry: the centreline, its arc length, heading and curvature, and fast queries.
+
+``build_track(spec, base_dir)`` turns a :class:`~hil.scenario.TrackSpec` into a
+:class:`Track`. Units are SI inside: metres, radians, 1/m.
+
+The centreline is a polyline ``xy`` (N, 2) with arc length ``s`` (N,). Inline
+segments give straights, arcs sampled so that no chord deviates more than
+:data:`SAGITTA_M` from the true arc (the arc length ``s`` is the exact one), and
+zero-radius corners (the heading jumps by exactly ±90° at one vertex). A point
+file gives the vertices directly. A closed track repeats its first vertex at the
+end (``xy[-1] == xy[0]``, ``s[-1] == length_m``).
+
+Queries: :meth:`Track.cursor` gives a :class:`TrackCursor`, a pure-Python object for
+the control loop (a piece hint plus a precomputed spatial grid; see its docstring);
+:meth:`Track.project` is the vectorised form for whole-run post-processing. Both
+measure the true distance to the polyline: round joins on the outer side of a
+vertex, distance to the end point beyond the ends of an open course. A positive
+lateral distance is to the left of the line's direction of travel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from device_models.track_io import DUPLICATE_MM, PointFile, read_points
+from hil.errors import HilError
+from hil.scenario import Arc, Straight, TrackSpec
+
+SAGITTA_M = 0.04e-3  # chord-to-arc deviation of sampled arcs (< 0.05 mm)
+CURVATURE_HALF_WINDOW_M = 0.025  # point files: curvature from chords of 25 mm (a 50 mm window)
+CORNER_TURN_RAD = math.radians(45.0)  # point files: one vertex turning more is a zero-radius corner
+CLOSE_TOL_M = 0.5e-3  # a closed segment course must end this near its start
+CLOSE_HEADING_TOL_RAD = math.radians(0.5)
+COLLINEAR_TOL_M = 1e-6  # vertices this close to a straight piece are merged for the queries
+SAMPLE_SPACING_M = 0.005  # dense resampling for Track.project
+CHUNK_M = 0.04  # pieces cut into chunks of at most this for the index precomputation
+CELL_M = 0.01  # cursor grid cell
+REACH_M = 0.12  # default cursor reach: farther points get lateral = inf
+_KEY = 1 << 22  # grid key = ix * _KEY + iy
+
+
+# --------------------------------------------------------------------------- building
+@dataclass
+class _Polyline:
+    """Vertices with arc length, unwrapped heading (leaving / reaching each vertex) and curvature."""
+
+    xy: np.ndarray
+    s: np.ndarray
+    heading: np.ndarray  # tangent leaving the vertex (after the turn at a corner)
+    heading_in: np.ndarray  # tangent reaching the vertex (before the turn at a corner)
+    curvature: np.ndarray
+    corners: np.ndarray  # vertex indices of zero-radius corners
+    corner_turns: np.ndarray  # +1 left, -1 right
+
+
+def build_track(spec: TrackSpec, base_dir: Path) -> Track:
+    """The :class:`Track` of ``spec``; point files are relative to ``base_dir``."""
+    if spec.segments is not None:
+        return Track(_segment_polyline(spec), closed=spec.closed, line_width_m=spec.line_width_mm / 1000.0,
+                     marker_spacing_m=spec.marker_spacing_mm / 1000.0, source="segments")
+    points = read_points(Path(base_dir) / spec.file)
+    xy = points.xy_mm / 1000.0
+    if "start" in spec.model_fields_set:
+        xy = _place(xy, spec)
+    return Track(_point_polyline(xy, spec.closed), closed=spec.closed, line_width_m=spec.line_width_mm / 1000.0,
+                 marker_spacing_m=spec.marker_spacing_mm / 1000.0, source=str(points.path), file=points)
+
+
+def _place(xy: np.ndarray, spec: TrackSpec) -> np.ndarray:
+    """Move a point file rigidly so that its first point and first direction match ``spec.start``."""
+    d = xy[1] - xy[0]
+    rot = math.radians(spec.start.heading_deg) - math.atan2(d[1], d[0])
+    c, s = math.cos(rot), math.sin(rot)
+    local = xy - xy[0]
+    return np.column_stack([c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]]) + \
+        np.array([spec.start.x_mm, spec.start.y_mm]) / 1000.0
+
+
+class _SegmentBuilder:
+    """Walks the inline segments from the start pose, appending vertices."""
+
+    def __init__(self, x: float, y: float, heading: float) -> None:
+        self.x, self.y, self.th, self.s = x, y, heading, 0.0
+        self.xy, self.ss, self.heading, self.heading_in, self.curvature = [(x, y)], [0.0], [heading], [heading], [0.0]
+        self.corners: list[int] = []
+        self.turns: list[int] = []
+        self.last_corner = False
+
+    def add(self, x: float, y: float, ds: float, heading: float, curvature: float) -> None:
+        self.x, self.y, self.th = x, y, heading
+        self.s += ds
+        self.xy.append((x, y))
+        self.ss.append(self.s)
+        self.heading.append(heading)
+        self.heading_in.append(heading)
+        self.curvature.append(curvature)
+
+    def straight(self, length: float) -> None:
+        self.curvature[-1] = 0.0  # a vertex carries the curvature of the segment leaving it
+        self.add(self.x + length * math.cos(self.th), self.y + length * math.sin(self.th), length, self.th, 0.0)
+        self.last_corner = False
+
+    def arc(self, radius: float, angle: float) -> None:
+        side = math.copysign(1.0, angle)
+        n = max(1, math.ceil(abs(angle) / (2.0 * math.acos(max(-1.0, 1.0 - SAGITTA_M / radius)))))
+        cx, cy = self.x - side * radius * math.sin(self.th), self.y + side * radius * math.cos(self.th)
+        th0, k = self.th, side / radius
+        self.curvature[-1] = k
+        for i in range(1, n + 1):
+            th = th0 + angle * i / n
+            self.add(cx + side * radius * math.sin(th), cy - side * radius * math.cos(th),
+                     radius * abs(angle) / n, th, k)
+        self.last_corner = False
+
+    def corner(self, turn: int, where: str) -> None:
+        if len(self.xy) == 1:
+            raise HilError(f"{where}: a course cannot start with a corner")
+        if self.last_corner:
+            raise HilError(f"{where}: two corners in a row (a corner needs a segment on each side)")
+        self.th += turn * math.pi / 2.0
+        self.heading[-1] = self.th
+        self.corners.append(len(self.xy) - 1)
+        self.turns.append(turn)
+        self.last_corner = True
+
+    def close(self) -> None:
+        """Snap the end onto the start; the end heading must continue into the start heading."""
+        gap = math.hypot(self.x - self.xy[0][0], self.y - self.xy[0][1])
+        if gap > CLOSE_TOL_M:
+            raise HilError(f"track.segments: the course is closed but its end is {gap * 1000:.1f} mm from its start "
+                           f"(turns sum to {math.degrees(self.th - self.heading[0]):.1f}°)")
+        mismatch = _wrap(self.th - self.heading[0])
+        if abs(mismatch) > CLOSE_HEADING_TOL_RAD:
+            raise HilError(f"track.segments: the course is closed but its end heading differs from the start "
+                           f"heading by {math.degrees(mismatch):.1f}°")
+        self.xy[-1] = self.xy[0]
+        self.curvature[-1] = self.curvature[0]
+
+    def polyline(self) -> _Polyline:
+        return _Polyline(np.array(self.xy), np.array(self.ss), np.array(self.heading), np.array(self.heading_in),
+                         np.array(self.curvature), np.array(self.corners, dtype=int),
+                         np.array(self.turns, dtype=float))
+
+
+def _segment_polyline(spec: TrackSpec) -> _Polyline:
+    start = spec.start
+    b = _SegmentBuilder(start.x_mm / 1000.0, start.y_mm / 1000.0, math.radians(start.heading_deg))
+    for i, seg in enumerate(spec.segments):
+        if isinstance(seg, Straight):
+            b.straight(seg.straight.length_mm / 1000.0)
+        elif isinstance(seg, Arc):
+            b.arc(seg.arc.radius_mm / 1000.0, math.radians(seg.arc.angle_deg))
+        else:
+            b.corner(1 if seg.corner == "left" else -1, f"track.segments[{i}]")
+    if b.last_corner and not spec.closed:
+        raise HilError(f"track.segments[{len(spec.segments) - 1}]: an open course cannot end with a corner")
+    if spec.closed:
+        b.close()
+    return b.polyline()
+
+
+def _point_polyline(xy: np.ndarray, closed: bool) -> _Polyline:
+    """Heading and curvature of a point file's vertices (thesis eqs 3.2–3.5)."""
+    if closed:
+        if math.hypot(*(xy[-1] - xy[0])) < DUPLICATE_MM / 1000.0:
+            xy = xy[:-1]
+        xy = np.vstack([xy, xy[:1]])
+    d = np.diff(xy, axis=0)
+    ds = np.hypot(d[:, 0], d[:, 1])  # eq 3.5: Δs
+    s = np.concatenate([[0.0], np.cumsum(ds)])  # s_i = s_{i-1} + Δs
+    alpha = np.arctan2(d[:, 1], d[:, 0])  # eqs 3.2–3.3, with atan2
+    turn = np.zeros(len(xy))  # Δα at each vertex (eq 3.4), wrapped into (−π, π]
+    turn[1:-1] = _wrap(np.diff(alpha))
+    if closed:
+        turn[0] = turn[-1] = _wrap(alpha[0] - alpha[-1])
+    sharp = np.abs(turn) > CORNER_TURN_RAD
+    piece_dir = alpha[0] + np.concatenate([[0.0], np.cumsum(turn[1:-1])])  # unwrapped direction of each piece
+    heading_in = np.concatenate([[piece_dir[0] - turn[0]], piece_dir])
+    heading = np.concatenate([piece_dir, [piece_dir[-1] + turn[-1]]])
+    heading[~sharp] -= turn[~sharp] / 2.0  # a vertex's tangent bisects its two pieces
+    heading_in[~sharp] += turn[~sharp] / 2.0
+    corners = np.flatnonzero(sharp[:-1] if closed else sharp)  # a closing corner is reported once, at vertex 0
+    curvature = _chord_curvature(xy, s, closed, s[corners])
+    return _Polyline(xy, s, heading, heading_in, curvature, corners, np.sign(turn[corners]))
+
+
+def _chord_curvature(xy: np.ndarray, s: np.ndarray, closed: bool, corner_s: np.ndarray) -> np.ndarray:
+    """Curvature at each vertex: eqs 3.2–3.5 on the chords between the points at s − h, s, s + h.
+
+    The three points are interpolated on the polyline with h =
+    :data:`CURVATURE_HALF_WINDOW_M`, so the curvature is averaged over 2h: exact
+    (1/R) inside an arc longer than 2h, and a point noise σ gives a curvature noise of
+    about 2σ/h². The window stops at the ends of an open course and at corners
+    (a corner vertex gets the curvature of the side leaving it).
+    """
+    length = s[-1]
+    lo, hi = s - CURVATURE_HALF_WINDOW_M, s + CURVATURE_HALF_WINDOW_M
+    if not closed:
+        lo, hi = np.maximum(lo, 0.0), np.minimum(hi, length)
+    if len(corner_s):
+        cs = np.concatenate([corner_s - length, corner_s, corner_s + length]) if closed else corner_s
+        i = np.searchsorted(cs, s, side="right")
+        lo = np.maximum(lo, np.where(i > 0, cs[np.maximum(i - 1, 0)], -np.inf))
+        hi = np.minimum(hi, np.where(i < len(cs), cs[np.minimum(i, len(cs) - 1)], np.inf))
+    mid = np.where((lo < s) & (s < hi), s, (lo + hi) / 2.0)
+    if closed:
+        at = lambda q: np.column_stack([np.interp(q, s[:-1], xy[:-1, c], period=length) for c in (0, 1)])  # noqa: E731
+    else:
+        at = lambda q: np.column_stack([np.interp(q, s, xy[:, c]) for c in (0, 1)])  # noqa: E731
+    a, b, c = at(lo), at(mid), at(hi)
+    turn = _wrap(np.arctan2(c[:, 1] - b[:, 1], c[:, 0] - b[:, 0]) - np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0]))
+    span = (hi - lo) / 2.0
+    return np.where(span > 1e-9, turn / np.maximum(span, 1e-9), 0.0)
+
+
+def _wrap(angle):
+    """Angle(s) wrapped into (−π, π]."""
+    return np.pi - np.mod(np.pi - angle, 2.0 * np.pi) if isinstance(angle, np.ndarray) else \
+        math.pi - (math.pi - angle) % (2.0 * math.pi)
+
+
+# --------------------------------------------------------------------------- the track
+class Track:
+    """A track's centreline (SI units). Built by :func:`build_track`.
+
+    Attributes: ``xy`` (N, 2) vertices, ``s`` (N,) arc length, ``heading`` (N,)
+    unwrapped tangent direction at each vertex (the one leaving it at a corner),
+    ``curvature`` (N,) 1/m, positive to the left (segments: exactly 1/R on arcs,
+    0 on straights, each vertex the curvature of the segment leaving it; point
+    files: see :func:`_chord_curvature`), ``length_m``, ``closed``, ``line_width_m``
+    (the scenario's), ``file_line_width_m`` (what a point file said, or None),
+    ``markers_s`` (every marker spacing from s = 0), ``corners_s`` and ``corner_turns``
+    (arc length and turn sign, +1 left / −1 right, of the zero-radius right angles;
+    in a point file, any vertex turning more than 45°), ``source`` (the point file's
+    path, or ``"segments"``), ``meta`` (a point file's ``# key value`` comments).
+    """
+
+    def __init__(self, line: _Polyline, *, closed: bool, line_width_m: float, marker_spacing_m: float,
+                 source: str, file: PointFile | None = None) -> None:
+        self.xy, self.s, self.heading, self.curvature = line.xy, line.s, line.heading, line.curvature
+        self._heading_in = line.heading_in
+        self._corner_idx = line.corners
+        self.length_m = float(line.s[-1])
+        self.closed = closed
+        self.line_width_m = line_width_m
+        self.source = source
+        self.file_line_width_m = None if file is None or file.line_width_mm is None else file.line_width_mm / 1000.0
+        self.meta = {} if file is None else dict(file.meta)
+        self.corners_s = np.where(line.corners == len(line.s) - 1, 0.0, line.s[line.corners]) if closed \
+            else line.s[line.corners]
+        self.corner_turns = line.corner_turns
+        n = int(math.floor(self.length_m / marker_spacing_m + 1e-9))
+        self.markers_s = np.arange(n + 1) * marker_spacing_m
+        if closed and n > 0 and abs(self.markers_s[-1] - self.length_m) < 1e-9:
+            self.markers_s = self.markers_s[:-1]
+        self._indexes: dict[float, _Index] = {}
+
+    def min_radius_m(self) -> float:
+        """Smallest radius of curvature, 1/max|curvature| (zero-radius corners excluded; inf if none)."""
+        k = float(np.max(np.abs(self.curvature)))
+        return math.inf if k == 0.0 else 1.0 / k
+
+    def start_pose(self) -> tuple[float, float, float]:
+        """(x, y, θ) of the first point, θ in (−π, π]."""
+        return float(self.xy[0, 0]), float(self.xy[0, 1]), float(_wrap(float(self.heading[0])))
+
+    def pose_at(self, s):
+        """(x, y, θ) at arc length ``s`` (scalar or array): on the polyline, θ interpolated, in (−π, π].
+
+        ``s`` is clipped to [0, length_m] on an open course and wrapped on a closed one.
+        """
+        q = np.asarray(s, dtype=float)
+        q = np.mod(q, self.length_m) if self.closed else np.clip(q, 0.0, self.length_m)
+        j = np.clip(np.searchsorted(self.s, q, side="right") - 1, 0, len(self.s) - 2)
+        u = (q - self.s[j]) / (self.s[j + 1] - self.s[j])
+        x = self.xy[j, 0] + u * (self.xy[j + 1, 0] - self.xy[j, 0])
+        y = self.xy[j, 1] + u * (self.xy[j + 1, 1] - self.xy[j, 1])
+        th = _wrap(np.asarray(self.heading[j] + u * (self._heading_in[j + 1] - self.heading[j])))
+        if q.ndim == 0:
+            return float(x), float(y), float(th)
+        return x, y, th
+
+    def cursor(self, reach_m: float = REACH_M) -> TrackCursor:
+        """A new :class:`TrackCursor` (one per robot); points farther than ``reach_m`` get lateral = inf."""
+        if reach_m not in self._indexes:
+            self._indexes[reach_m] = _Index(self._pieces, reach_m)
+        return TrackCursor(self._indexes[reach_m])
+
+    def project(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(lateral, s) of each of the (M, 2) ``points``: signed distance to the nearest line piece, arc length there.
+
+        Candidates come from a k-d tree over a dense resampling of the centreline and are
+        refined to the exact point-to-segment distance; no reach limit.
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        pc = self._pieces
+        lateral, s = np.empty(len(p)), np.empty(len(p))
+        rows, k, n = np.arange(len(p)), 8, len(pc.samples)
+        while len(rows):
+            k = min(k, n)
+            d, idx = pc.tree.query(p[rows], k=k)
+            d, idx = d.reshape(len(rows), k), idx.reshape(len(rows), k)
+            done = (d[:, -1] > d[:, 0] + SAMPLE_SPACING_M) | (k == n)  # every sample that can matter was found
+            lateral[rows[done]], s[rows[done]] = pc.nearest_of(p[rows[done]], pc.sample_piece[idx[done]])
+            rows, k = rows[~done], 2 * k
+        return lateral, s
+
+    def crossings(self) -> list[tuple[float, float, float, float]]:
+        """Where the centreline crosses itself: (x, y, s_a, s_b) with s_a < s_b."""
+        return self._pieces.crossings()
+
+    @cached_property
+    def _pieces(self) -> _Pieces:
+        return _Pieces(self.xy, self.s, self.closed, self._corner_idx)
+
+
+# --------------------------------------------------------------------------- query pieces (numpy side)
+class _Pieces:
+    """The polyline's straight pieces for the queries: collinear vertices merged, plus a dense resampling."""
+
+    def __init__(self, xy: np.ndarray, s: np.ndarray, closed: bool, corners: np.ndarray) -> None:
+        keep = _simplify(xy, np.unique(np.concatenate([[0, len(xy) - 1], corners])))
+        self.closed = closed
+        self.a, self.b = xy[keep[:-1]], xy[keep[1:]]
+        d = self.b - self.a
+        self.length = np.hypot(d[:, 0], d[:, 1])
+        self.u = d / self.length[:, None]
+        self.s0 = s[keep[:-1]]
+        self.s_per_m = (s[keep[1:]] - self.s0) / self.length
+        direction = np.arctan2(d[:, 1], d[:, 0])
+        start_turn = np.zeros(len(self.length))  # turn at each piece's start vertex
+        start_turn[1:] = _wrap(np.diff(direction))
+        if closed:
+            start_turn[0] = _wrap(direction[0] - direction[-1])
+        self.tan_start = np.tan(np.clip(start_turn, -3.14159, 3.14159) / 2.0)  # bisector slope, tan(β/2)
+        self.tan_end = np.append(self.tan_start[1:], self.tan_start[0] if closed else 0.0)
+        counts = np.ceil(self.length / SAMPLE_SPACING_M).astype(int) + 1
+        self.sample_piece = np.repeat(np.arange(len(counts)), counts)
+        frac = (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)) / np.repeat(counts - 1, counts)
+        self.samples = self.a[self.sample_piece] + frac[:, None] * d[self.sample_piece]
+        self.tree = cKDTree(self.samples)
+        count = np.ceil(self.length / CHUNK_M).astype(int)
+        self.chunk_piece = np.repeat(np.arange(len(count)), count)
+        k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        f0, f1 = k / count[self.chunk_piece], (k + 1) / count[self.chunk_piece]
+        self.chunk0 = self.a[self.chunk_piece] + f0[:, None] * d[self.chunk_piece]
+        self.chunk1 = self.a[self.chunk_piece] + f1[:, None] * d[self.chunk_piece]
+
+    def __len__(self) -> int:
+        return len(self.length)
+
+    def local(self, j: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Points ``q`` (M, 2) in the frames of pieces ``j``: (t along, h to the left)."""
+        r = q - self.a[j]
+        u = self.u[j]
+        return np.column_stack([r[:, 0] * u[:, 0] + r[:, 1] * u[:, 1], u[:, 0] * r[:, 1] - u[:, 1] * r[:, 0]])
+
+    def nearest_of(self, p: np.ndarray, cand: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lateral, s) of points ``p`` (M, 2) to the nearest of their candidate pieces ``cand`` (M, k)."""
+        r = p[:, None, :] - self.a[cand]
+        u = self.u[cand]
+        t = np.clip(r[..., 0] * u[..., 0] + r[..., 1] * u[..., 1], 0.0, self.length[cand])
+        h = u[..., 0] * r[..., 1] - u[..., 1] * r[..., 0]
+        dist = np.hypot(r[..., 0] - t * u[..., 0], r[..., 1] - t * u[..., 1])
+        best = np.argmin(dist, axis=1)
+        rows = np.arange(len(p))
+        j = cand[rows, best]
+        return np.copysign(dist[rows, best], h[rows, best]), self.s0[j] + t[rows, best] * self.s_per_m[j]
+
+    def pairs(self, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """Pieces (j, i), both orders, that are not neighbours and come within about ``radius``."""
+        mid = cKDTree((self.chunk0 + self.chunk1) / 2.0)
+        pieces = np.sort(self.chunk_piece[mid.query_pairs(radius + CHUNK_M, output_type="ndarray")], axis=1)
+        n = len(self)
+        code = _unique_ints(pieces[:, 0] * n + pieces[:, 1])
+        ij = np.column_stack([code // n, code % n])
+        gap = ij[:, 1] - ij[:, 0]
+        ij = ij[(gap > 1) & ~(self.closed & (gap == n - 1))]
+        return np.concatenate([ij[:, 0], ij[:, 1]]), np.concatenate([ij[:, 1], ij[:, 0]])
+
+    def crossings(self) -> list[tuple[float, float, float, float]]:
+        j, i = self.pairs(0.0)
+        j, i = j[j < i], i[j < i]
+        ql, qr = self.local(j, self.a[i]), self.local(j, self.b[i])
+        hit, t = _crossing(ql, qr, self.length[j])
+        j, i, t, ql, qr = j[hit], i[hit], t[hit], ql[hit], qr[hit]
+        frac = ql[:, 1] / (ql[:, 1] - qr[:, 1])
+        point = self.a[j] + t[:, None] * self.u[j]
+        s_j = self.s0[j] + t * self.s_per_m[j]
+        s_i = self.s0[i] + frac * self.length[i] * self.s_per_m[i]
+        found = {}
+        for (x, y), sa, sb in zip(point.tolist(), s_j.tolist(), s_i.tolist()):
+            sa, sb = min(sa, sb), max(sa, sb)
+            found.setdefault((round(x, 7), round(y, 7)), (x, y, sa, sb))
+        return sorted(found.values(), key=lambda c: c[2])
+
+
+def _simplify(xy: np.ndarray, hard: np.ndarray) -> np.ndarray:
+    """Indices of the vertices kept when collinear runs are merged (Douglas–Peucker, :data:`COLLINEAR_TOL_M`)."""
+    keep = np.zeros(len(xy), dtype=bool)
+    keep[hard] = True
+    stack = list(zip(hard[:-1].tolist(), hard[1:].tolist()))
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        d = _segment_distance(xy[a + 1:b], xy[a], xy[b])
+        m = int(np.argmax(d))
+        if d[m] > COLLINEAR_TOL_M:
+            keep[a + 1 + m] = True
+            stack += [(a, a + 1 + m), (a + 1 + m, b)]
+    return np.flatnonzero(keep)
+
+
+def _unique_ints(a: np.ndarray) -> np.ndarray:
+    """Sorted distinct values of an integer array."""
+    a = np.sort(a)
+    return a[np.r_[True, a[1:] != a[:-1]]] if len(a) else a
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    d = b - a
+    t = np.clip(((p - a) @ d) / max(float(d @ d), 1e-300), 0.0, 1.0)
+    return np.hypot(*(p - a - t[:, None] * d).T)
+
+
+def _crossing(q0: np.ndarray, q1: np.ndarray, length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Whether segments q0→q1 (in a piece's frame) cross or touch that piece [0, length] × {0}; where (t)."""
+    b0, b1 = q0[:, 1], q1[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = q0[:, 0] + (q1[:, 0] - q0[:, 0]) * b0 / (b0 - b1)
+    crosses = (b0 * b1 <= 0.0) & (b0 != b1) & (t >= 0.0) & (t <= length)
+    collinear = (b0 == 0.0) & (b1 == 0.0) & (np.maximum(q0[:, 0], q1[:, 0]) >= 0.0) & \
+        (np.minimum(q0[:, 0], q1[:, 0]) <= length)
+    return crosses | collinear, np.where(crosses, t, np.clip(q0[:, 0], 0.0, length))
+
+
+def _clearances(pc: _Pieces, cap: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per piece, how far to its left and right it is certainly the nearest piece (capped at ``cap``).
+
+    A point at lateral h inside a piece's strip is nearer to another piece i only if i
+    enters the disc of radius |h| centred on it, which touches the piece's line. With
+    i in the piece's frame and the strip [0, L] folded into the parallelogram P = i ⊖
+    [0, L] × {0}, that happens first at h = min over P of (a² + b²) / 2b (the circle
+    through the origin tangent to the t axis), found in closed form on P's edges.
+    The two neighbours are left out: the bisector test of the cursor handles them.
+    """
+    left, right = np.full(len(pc), cap), np.full(len(pc), cap)
+    j, i = pc.pairs(2.0 * cap)
+    if len(j) == 0:
+        return left, right
+    q0, q1 = pc.local(j, pc.a[i]), pc.local(j, pc.b[i])
+    touching, _ = _crossing(q0, q1, pc.length[j])
+    mirror = np.array([1.0, -1.0])
+    for out, sign in ((left, 1.0), (right, -1.0)):
+        w = _disc_clearance(q0 if sign > 0 else q0 * mirror, q1 if sign > 0 else q1 * mirror, pc.length[j])
+        np.minimum.at(out, j, np.where(touching, 0.0, w))
+    return left, right
+
+
+def _disc_clearance(q0: np.ndarray, q1: np.ndarray, length: np.ndarray) -> np.ndarray:
+    shift = np.column_stack([length, np.zeros_like(length)])
+    corners = [q0, q1, q1 - shift, q0 - shift]
+    return np.minimum.reduce([_edge_clearance(corners[k], corners[(k + 1) % 4]) for k in range(4)])
+
+
+def _edge_clearance(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """min over the edge p0→p1 of (a² + b²) / 2b for b > 0: at an end, or where a circle is tangent."""
+    def g(p):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(p[:, 1] > 0.0, (p[:, 0] ** 2 + p[:, 1] ** 2) / (2.0 * p[:, 1]), np.inf)
+
+    best = np.minimum(g(p0), g(p1))
+    d = p1 - p0
+    n = np.hypot(d[:, 0], d[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dx, dy = d[:, 0] / n, d[:, 1] / n
+        nx, ny = -dy, dx
+        m = nx * p0[:, 0] + ny * p0[:, 1]
+        for denom in (ny - 1.0, ny + 1.0):  # circle centre (0, c): its distance to the line is ±c
+            c = m / denom
+            delta = ny * c - m
+            u = (-delta * nx - p0[:, 0]) * dx + (c - delta * ny - p0[:, 1]) * dy
+            ok = (n > 0.0) & np.isfinite(c) & (c > 0.0) & (u >= 0.0) & (u <= n)
+            best = np.where(ok, np.minimum(best, c), best)
+    return best
+
+
+# --------------------------------------------------------------------------- the cursor (pure Python)
+class _Index:
+    """Per reach: the piece records of the cursor and the spatial grid of candidate pieces.
+
+    A piece record is a tuple ``(ax, ay, ux, uy, L, tan0, tan1, w_left, w_right, s0,
+    s_per_m, j)``: start point, unit direction, length, bisector slopes at both ends,
+    clearances (see :func:`_clearances`), arc length at the start, index. The grid maps
+    each cell (:data:`CELL_M`) within reach of the line to every piece that can be the
+    nearest for some point of the cell: those within d0 + cell·√2 of its centre, d0
+    being the centre's distance to the line.
+    """
+
+    def __init__(self, pc: _Pieces, reach: float) -> None:
+        self.reach = reach
+        left, right = _clearances(pc, reach)
+        cols = (pc.a[:, 0], pc.a[:, 1], pc.u[:, 0], pc.u[:, 1], pc.length, pc.tan_start, pc.tan_end, left, right,
+                pc.s0, pc.s_per_m)
+        self.records = [r + (j,) for j, r in enumerate(zip(*(c.tolist() for c in cols)))]
+        n = len(self.records)
+        self.next = [j + 1 for j in range(n - 1)] + [0 if pc.closed else -1]
+        self.prev = [n - 1 if pc.closed else -1] + [j for j in range(n - 1)]
+        self.closed = pc.closed
+        lo = np.minimum(pc.a.min(axis=0), pc.b.min(axis=0)) - reach - 3.0 * CELL_M
+        hi = np.maximum(pc.a.max(axis=0), pc.b.max(axis=0)) + reach + 3.0 * CELL_M
+        self.x0, self.y0, self.x1, self.y1 = float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+        self.ox, self.oy = self.x0 - CELL_M, self.y0 - CELL_M  # every cell index is >= 1
+        self.grid = self._grid(pc)
+
+    def _grid(self, pc: _Pieces) -> dict[int, tuple]:
+        reach = self.reach
+        piece, c0, c1 = pc.chunk_piece, pc.chunk0, pc.chunk1  # the cells around each chunk's bounding box
+        origin = np.array([self.ox, self.oy])
+        lo = np.floor((np.minimum(c0, c1) - reach - CELL_M - origin) / CELL_M).astype(np.int64)
+        hi = np.floor((np.maximum(c0, c1) + reach + CELL_M - origin) / CELL_M).astype(np.int64)
+        size = hi - lo + 1
+        count = size[:, 0] * size[:, 1]
+        owner = np.repeat(np.arange(len(piece)), count)
+        off = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        ix = lo[owner, 0] + off // size[owner, 1]
+        iy = lo[owner, 1] + off % size[owner, 1]
+        n = len(pc)
+        pair = _unique_ints((ix * _KEY + iy) * n + piece[owner])
+        key, j = pair // n, pair % n
+        centre = origin + (np.column_stack([key // _KEY, key % _KEY]) + 0.5) * CELL_M
+        lat, _ = pc.nearest_of(centre, j[:, None])
+        dist = np.abs(lat)
+        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        d0 = np.repeat(np.minimum.reduceat(dist, starts), np.diff(np.r_[starts, len(key)]))
+        ok = (d0 <= reach + CELL_M / math.sqrt(2.0)) & (dist <= d0 + CELL_M * math.sqrt(2.0))
+        return self._cells(key[ok], j[ok])
+
+    def _cells(self, key: np.ndarray, j: np.ndarray) -> dict[int, tuple]:
+        """key → tuple of piece records; equal candidate sets share one tuple."""
+        grid: dict[int, tuple] = {}
+        shared: dict[tuple, tuple] = {}
+        bounds = np.flatnonzero(np.r_[True, key[1:] != key[:-1], True])
+        js = j.tolist()
+        for a, b, k in zip(bounds[:-1].tolist(), bounds[1:].tolist(), key[bounds[:-1]].tolist()):
+            ids = tuple(js[a:b])
+            if ids not in shared:
+                shared[ids] = tuple(self.records[i] for i in ids)
+            grid[k] = shared[ids]
+        return grid
+
+    def locate(self, x: float, y: float, hint: tuple, t: float) -> tuple[float, float, tuple]:
+        """(lateral, s, piece) when ``hint`` failed the fast test: its neighbour, else the grid."""
+        j = self.next[hint[11]] if t > 0.5 * hint[4] else self.prev[hint[11]]
+        if j >= 0:
+            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, _ = piece = self.records[j]
+            dx, dy = x - ax, y - ay
+            t = ux * dx + uy * dy
+            h = ux * dy - uy * dx
+            if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                return h, s0 + t * sk, piece
+        return self.exact(x, y, hint)
+
+    def exact(self, x: float, y: float, hint: tuple) -> tuple[float, float, tuple]:
+        """(lateral, s, piece) of the nearest of the cell's candidates; (inf, nan, hint) beyond reach."""
+        if not (self.x0 <= x <= self.x1 and self.y0 <= y <= self.y1):
+            return math.inf, math.nan, hint
+        cands = self.grid.get(int((x - self.ox) / CELL_M) * _KEY + int((y - self.oy) / CELL_M))
+        if cands is None:
+            return math.inf, math.nan, hint
+        best, lateral, s, found = math.inf, math.inf, math.nan, hint
+        for piece in cands:
+            d, h, t = _distance(piece, x, y)
+            if d < best:
+                best, lateral, s, found = d, math.copysign(d, h), piece[9] + t * piece[10], piece
+        return (lateral, s, found) if best <= self.reach else (math.inf, math.nan, found)
+
+    def pieces(self, x: float, y: float, reach: float) -> list[tuple[float, float]]:
+        near: dict[int, tuple[float, float, float]] = {}
+        for ix in range(int((x - reach - self.ox) / CELL_M), int((x + reach - self.ox) / CELL_M) + 1):
+            for iy in range(int((y - reach - self.oy) / CELL_M), int((y + reach - self.oy) / CELL_M) + 1):
+                for piece in self.grid.get(ix * _KEY + iy, ()):
+                    if piece[11] not in near:
+                        d, h, t = _distance(piece, x, y)
+                        near[piece[11]] = (d, math.copysign(d, h), piece[9] + t * piece[10])
+        runs = self._runs(sorted(j for j, v in near.items() if v[0] <= reach))
+        best = [min((near[j] for j in run), key=lambda v: v[0]) for run in runs]
+        return [(lat, s) for _, lat, s in sorted(best)]
+
+    def _runs(self, js: list[int]) -> list[list[int]]:
+        """Consecutive piece indices grouped (wrapping around on a closed track)."""
+        runs: list[list[int]] = []
+        for j in js:
+            if runs and j == runs[-1][-1] + 1:
+                runs[-1].append(j)
+            else:
+                runs.append([j])
+        if self.closed and len(runs) > 1 and runs[0][0] == 0 and runs[-1][-1] == len(self.records) - 1:
+            runs[0] = runs.pop() + runs[0]
+        return runs
+
+
+def _distance(piece: tuple, x: float, y: float) -> tuple[float, float, float]:
+    """(distance, signed lateral in the piece frame, t of the nearest point) from (x, y) to a piece."""
+    ax, ay, ux, uy, length = piece[0], piece[1], piece[2], piece[3], piece[4]
+    dx, dy = x - ax, y - ay
+    t = ux * dx + uy * dy
+    h = ux * dy - uy * dx
+    if t <= 0.0:
+        return math.hypot(dx, dy), h, 0.0
+    if t >= length:
+        return math.hypot(dx - ux * length, dy - uy * length), h, length
+    return abs(h), h, t
+
+
+class TrackCursor:
+    """Fast nearest-line queries for one robot, in pure Python floats.
+
+    Each query first tries the piece of the previous query (the *hint*): a point is
+    taken as nearest to that piece without looking further when it lies in the
+    piece's strip, on the piece's side of the angle bisectors at both end vertices,
+    and within the piece's clearance (see :func:`_clearances`). Otherwise the
+    neighbouring piece is tried, then the grid cell's candidate list. Results are
+    exact either way (the true distance to the polyline). ``nearest_many`` walks its
+    points in order, each starting from the piece of the one before, and keeps its own
+    hint (the piece of its first point) apart from ``nearest``'s.
+    """
+
+    __slots__ = ("_index", "_hint", "_hint_many", "reach_m")
+
+    def __init__(self, index: _Index) -> None:
+        self._index = index
+        self._hint = self._hint_many = index.records[0]
+        self.reach_m = index.reach
+
+    def nearest(self, x: float, y: float) -> tuple[float, float]:
+        """(lateral_m, s_m) of the nearest line point; (inf, nan) beyond reach."""
+        ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, _ = self._hint
+        dx = x - ax
+        dy = y - ay
+        t = ux * dx + uy * dy
+        h = ux * dy - uy * dx
+        if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+            return h, s0 + t * sk
+        lateral, s, self._hint = self._index.locate(x, y, self._hint, t)
+        return lateral, s
+
+    def nearest_many(self, xs, ys, out_lateral: list, out_s: list) -> None:
+        """:meth:`nearest` of each point (xs[k], ys[k]), written to out_lateral[k], out_s[k]."""
+        locate = self._index.locate
+        piece = self._hint_many
+        ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, _ = piece
+        for k in range(len(xs)):
+            x = xs[k]
+            y = ys[k]
+            dx = x - ax
+            dy = y - ay
+            t = ux * dx + uy * dy
+            h = ux * dy - uy * dx
+            if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                out_lateral[k] = h
+                out_s[k] = s0 + t * sk
+            else:
+                out_lateral[k], out_s[k], piece = locate(x, y, piece, t)
+                ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, _ = piece
+                if k == 0:
+                    self._hint_many = piece
+
+    def pieces(self, x: float, y: float, reach_m: float) -> list[tuple[float, float]]:
+        """(lateral_m, s_m) of each distinct line piece within ``reach_m``, nearest first.
+
+        A distinct piece is a run of consecutive polyline pieces within reach (the two
+        branches of a self-crossing are two); its entry is its point nearest (x, y).
+        ``reach_m`` may not exceed the cursor's reach.
+        """
+        if reach_m > self.reach_m:
+            raise ValueError(f"reach {reach_m} m exceeds the cursor's reach {self.reach_m} m")
+        return self._index.pieces(x, y, reach_m)

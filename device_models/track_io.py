@@ -1,0 +1,162 @@
+"""Reading centreline point files: CSV or TSV with a header row, units mm.
+
+A point file is text. Lines starting with ``#`` are comments; a comment of the form
+``# key<TAB>value`` (robotrace: ``# line_width_mm<TAB>19.000000``) is kept as
+metadata. The first other line is the header row naming the columns; the delimiter
+is a tab if the header has one, else a comma. Recognised columns (case-insensitive,
+others are ignored):
+
+- x: ``x_mm`` or ``line_x_mm``; y: ``y_mm`` or ``line_y_mm`` (required);
+- arc length: ``distance_mm`` or ``s_mm`` (optional; robotrace gives it).
+
+The robotrace TSV format (``# format<TAB>robotrace-shortcut-course-v1``, header
+``distance_mm line_x_mm line_y_mm``) is this format with metadata comments.
+Consecutive points closer than :data:`DUPLICATE_MM` are merged silently. Every bad
+input raises :class:`~hil.errors.HilError` with one line naming the file (and the
+line number, where there is one).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hil.errors import HilError
+
+X_COLUMNS = ("x_mm", "line_x_mm")
+Y_COLUMNS = ("y_mm", "line_y_mm")
+S_COLUMNS = ("distance_mm", "s_mm")
+DUPLICATE_MM = 1e-3  # consecutive points closer than this are one point
+
+
+@dataclass(frozen=True)
+class PointFile:
+    """The centreline points of a file, in mm, with the file's own metadata."""
+
+    path: Path
+    xy_mm: np.ndarray  # (N, 2), N >= 2, no consecutive duplicates
+    distance_mm: np.ndarray | None  # (N,) the file's arc-length column, if it has one
+    meta: dict[str, str] = field(default_factory=dict)  # '# key<TAB>value' comments
+    line_width_mm: float | None = None  # what the file says (meta 'line_width_mm')
+
+
+def read_points(path: str | Path) -> PointFile:
+    """Read a point file; raise :class:`HilError` naming the file on any problem."""
+    path = Path(path)
+    meta, meta_lines, header, rows = _split_lines(_read_text(path), path)
+    delimiter = "\t" if "\t" in header[1] else ","
+    names = [name.strip().lower() for name in header[1].split(delimiter)]
+    columns = _columns(names, path, header[0])
+    values = _parse_rows(rows, delimiter, names, columns, path)
+    keep = _distinct(values[:, :2])
+    if keep.sum() < 2:
+        raise HilError(f"{path}: a track needs at least 2 distinct points, found {int(keep.sum())}")
+    return PointFile(path=path, xy_mm=values[keep, :2], distance_mm=values[keep, 2] if values.shape[1] == 3 else None,
+                     meta=meta, line_width_mm=_line_width(meta, meta_lines, path))
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise HilError(f"{path}: no such track file") from None
+    except UnicodeDecodeError:
+        raise HilError(f"{path}: not a text point file (not UTF-8)") from None
+    except OSError as err:
+        raise HilError(f"{path}: cannot read the track file: {err.strerror}") from None
+
+
+def _split_lines(text: str, path: Path) -> tuple[dict[str, str], dict[str, int], tuple[int, str], list[tuple[int, str]]]:
+    """Metadata comments (and their line numbers), the header row and the data rows."""
+    meta: dict[str, str] = {}
+    meta_lines: dict[str, int] = {}
+    header: tuple[int, str] | None = None
+    rows: list[tuple[int, str]] = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        stripped = line.strip()
+        if not stripped:
+            continue
+        if stripped.startswith("#"):
+            parts = stripped[1:].split(None, 1)
+            if len(parts) == 2:
+                meta[parts[0]] = parts[1].strip()
+                meta_lines[parts[0]] = number
+        elif header is None:
+            header = (number, stripped)
+        else:
+            rows.append((number, stripped))
+    if header is None:
+        raise HilError(f"{path}: no header row (expected columns {X_COLUMNS[0]}, {Y_COLUMNS[0]})")
+    return meta, meta_lines, header, rows
+
+
+def _columns(names: list[str], path: Path, line: int) -> list[int]:
+    """Indices of the x, y (and arc-length, if present) columns."""
+    if all(_is_number(name) for name in names):
+        raise HilError(f"{path}:{line}: expected a header row naming the columns "
+                       f"({X_COLUMNS[0]}, {Y_COLUMNS[0]}), found numbers")
+    columns = []
+    for wanted in (X_COLUMNS, Y_COLUMNS, S_COLUMNS):
+        found = [names.index(name) for name in wanted if name in names]
+        if found:
+            columns.append(found[0])
+        elif wanted is not S_COLUMNS:
+            raise HilError(f"{path}:{line}: no column {' or '.join(wanted)} (units mm) in the header "
+                           f"{', '.join(names)}")
+    return columns
+
+
+def _parse_rows(rows: list[tuple[int, str]], delimiter: str, names: list[str], columns: list[int],
+                path: Path) -> np.ndarray:
+    """The wanted columns of every row as floats, shape (rows, len(columns))."""
+    out = np.empty((len(rows), len(columns)))
+    for r, (number, row) in enumerate(rows):
+        fields = row.split(delimiter)
+        if len(fields) != len(names):
+            raise HilError(f"{path}:{number}: expected {len(names)} fields ({delimiter!r}-separated), "
+                           f"found {len(fields)}")
+        for c, index in enumerate(columns):
+            out[r, c] = _number(fields[index].strip(), names[index], path, number)
+    return out
+
+
+def _number(text: str, column: str, path: Path, line: int) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise HilError(f"{path}:{line}: column {column}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise HilError(f"{path}:{line}: column {column}: non-finite value {text!r}")
+    return value
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _distinct(xy: np.ndarray) -> np.ndarray:
+    """Mask keeping each point that is not a duplicate of the point kept before it."""
+    keep = np.ones(len(xy), dtype=bool)
+    last = 0
+    for i in range(1, len(xy)):
+        if math.hypot(xy[i, 0] - xy[last, 0], xy[i, 1] - xy[last, 1]) < DUPLICATE_MM:
+            keep[i] = False
+        else:
+            last = i
+    return keep
+
+
+def _line_width(meta: dict[str, str], meta_lines: dict[str, int], path: Path) -> float | None:
+    if "line_width_mm" not in meta:
+        return None
+    width = _number(meta["line_width_mm"], "line_width_mm", path, meta_lines["line_width_mm"])
+    if width <= 0:
+        raise HilError(f"{path}:{meta_lines['line_width_mm']}: line_width_mm must be positive, found {width:g}")
+    return width

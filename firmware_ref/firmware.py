@@ -1,0 +1,252 @@
+"""The reference firmware: the thesis's control loop behind ``step(frame) → command``.
+
+One step, in the thesis's order (3.2): line position (2.1–2.4) → wheel speeds
+(2.14) → odometry (3.6–3.8) → line point (3.9) → curvature form and storage
+(3.2–3.7, mapping lap) or self-localisation on the profile (fast lap) → line PID
+(2.16/2.20) → wheel-speed targets → wheel PI (2.15) → duty = V / V_bat · 10000.
+"""
+
+from __future__ import annotations
+
+import math
+from importlib import metadata
+
+from device_models.frames import ActuatorFrame, SensorFrame
+from firmware_ref.config import FirmwareConfig
+from firmware_ref.controllers import PI, LinePID, scheduled_kp
+from firmware_ref.interface import MODES, Firmware, MapDump, Telemetry
+from firmware_ref.line_position import LineSensor
+from firmware_ref.mapping import LineCurvature, MapStore, map_capacity, path_curvature
+from firmware_ref.odometry import Odometry, line_point
+from firmware_ref.profile import Profile, plan_profile
+from firmware_ref.wheel_speed import WheelSpeed
+
+import numpy as np
+
+try:
+    PACKAGE_VERSION = metadata.version("lf-hil")
+except metadata.PackageNotFoundError:  # running from a source tree that is not installed
+    PACKAGE_VERSION = "0+unknown"
+
+U32 = 0xFFFFFFFF
+
+
+class ReferenceFirmware(Firmware):
+    """Modes: ``idle`` (motors coast), ``calibrate`` (at rest over the background:
+    λ of 2.3 and the gyro bias; motors braked), ``mapping`` (drive at the mapping
+    speed, build the map), ``fast`` (plan the profile from the last map, drive it,
+    stop past the map's end). Every mode starts from rest at its first step."""
+
+    name = "firmware_ref"
+    version = PACKAGE_VERSION
+
+    def __init__(self, config: FirmwareConfig | None = None) -> None:
+        self.reset(config or FirmwareConfig())
+
+    @property
+    def build_id(self) -> str:
+        return f"{self.version}+{self.config.digest()}"
+
+    # ------------------------------------------------------------------ contract
+    def reset(self, config: FirmwareConfig) -> None:
+        self.config = c = config
+        dt = c.dt_s
+        self._dt = dt
+        self._line = LineSensor(c.sensor_count, c.sensor_pitch_m, c.line_color, c.adc_max,
+                                c.line_threshold, c.max_line_sensors)
+        self._wl = WheelSpeed(c.speed_window, dt, c.metres_per_count)
+        self._wr = WheelSpeed(c.speed_window, dt, c.metres_per_count)
+        self._mpc = c.metres_per_count
+        self._odo = Odometry(c.wheel_base_m, midpoint=c.odometry == "midpoint")
+        kp = scheduled_kp(c.line_kp, c.tuned_offset_m, c.offset_m, c.offset_scheduling)
+        self._pid = LinePID(kp, c.line_ki, c.line_kd, dt, c.line_i_limit_mps, c.line_u_limit_mps)
+        self._pi_l = PI(c.wheel_kp, c.wheel_ki, dt)
+        self._pi_r = PI(c.wheel_kp, c.wheel_ki, dt)
+        self._map = MapStore(map_capacity(c.map_budget_bytes))
+        self._curv = LineCurvature()
+        self._profile: Profile | None = None
+        self._prof_s: list[float] = []
+        self._prof_v: list[float] = []
+        self._vbat_scale = c.adc_ref_v / c.vbat_adc_max * c.vbat_divider
+        self._gyro_rad_per_digit_step = c.gyro_dps_per_digit * math.pi / 180.0 * dt
+        self._gyro_bias = 0.0
+        self._gyro_sum, self._gyro_n = 0, 0
+        self._dv_max = c.max_accel_mps2 * dt
+        self._cmd = ActuatorFrame()
+        self.telemetry = Telemetry()
+        self._mode = "idle"
+        self._begin()
+
+    def set_mode(self, mode: str) -> None:
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
+        self._mode = mode
+        self._begin()
+        if mode == "calibrate":
+            self._line.start_calibration()
+            self._gyro_sum, self._gyro_n = 0, 0
+        elif mode == "mapping":
+            self._map.clear()
+            self._profile, self._prof_s, self._prof_v = None, [], []
+        elif mode == "fast":
+            self._plan()
+
+    def export_map(self) -> MapDump:
+        m, n = self._map, self._map.n
+        f = lambda a: np.array(a[:n], dtype=float)  # noqa: E731
+        prof = self._profile
+        return MapDump(
+            t_s=np.array(m.t_us[:n], dtype=float) * 1e-6,
+            line_x=f(m.lx), line_y=f(m.ly), line_s=f(m.ls), line_k=f(m.lk),
+            line_found=np.array(m.found[:n], dtype=bool),
+            robot_x=f(m.rx), robot_y=f(m.ry), robot_theta=f(m.rth), robot_s=f(m.rs), robot_k=f(m.rk),
+            profile_s=prof.s.copy() if prof else np.zeros(0),
+            profile_k=prof.k.copy() if prof else np.zeros(0),
+            profile_v=prof.v.copy() if prof else np.zeros(0),
+            v_corner_mps=prof.v_corner if prof else float("nan"),
+            offset_m=self.config.offset_m, truncated=m.full,
+        )
+
+    # ------------------------------------------------------------------ mode changes
+    def _begin(self) -> None:
+        """Controllers, odometry and the lap state start over; encoders rebase at the next step."""
+        self._started = False
+        self._odo.reset()
+        self._pid.reset()
+        self._pi_l.reset()
+        self._pi_r.reset()
+        self._v_base = 0.0
+        self._lost_s = 0.0
+        self._stop = ""
+        self._seg_T = self._seg_R = 0.0
+        self._last_s = self._last_theta = 0.0
+        self._xl = self._yl = 0.0
+        self._prof_i = 0
+        self._t0_us = 0
+
+    def _plan(self) -> None:
+        """Fast lap: the velocity profile from the robot path of the last mapping lap (4.1, 4.2)."""
+        m, c = self._map, self.config
+        if m.n < 2:
+            self._profile, self._prof_s, self._prof_v = None, [], []
+            self._stop = "no_map"
+            return
+        s = np.array(m.rs[:m.n], dtype=float)
+        k = np.array(m.rk[:m.n], dtype=float)
+        self._profile = p = plan_profile(s, k, window_m=c.curvature_window_m, a_d=c.corner_accel_mps2,
+                                         a_w=c.max_accel_mps2, v_top=c.top_speed_mps,
+                                         v_end=c.mapping_speed_mps, mode=c.profile)
+        self._prof_s, self._prof_v = p.s.tolist(), p.v.tolist()
+        self._s_end = s_end = self._prof_s[-1]
+        self._s_stop = s_end + max(c.end_runout_fraction * s_end, c.end_runout_min_m)
+
+    # ------------------------------------------------------------------ the control tick
+    def step(self, frame: SensorFrame) -> ActuatorFrame:
+        tel, cmd, mode = self.telemetry, self._cmd, self._mode
+        line = self._line
+        h = line.update(frame.adc)
+        found = line.found
+        measured = found and not line.crossing          # a normal reading: h is a measurement
+        wl, wr = self._wl, self._wr
+        if not self._started:
+            wl.rebase(frame.enc_left)
+            wr.rebase(frame.enc_right)
+            self._t0_us = frame.t_us
+        dl = wl.push(frame.enc_left)
+        dr = wr.push(frame.enc_right)
+        v_l, v_r = wl.v, wr.v
+        vbat = frame.vbat_adc * self._vbat_scale
+        if vbat < self.config.vbat_min_v:
+            vbat = self.config.vbat_nominal_v
+
+        driving = mode == "mapping" or mode == "fast"
+        if driving:
+            odo = self._odo
+            dtheta = ((frame.gyro[2] - self._gyro_bias) * self._gyro_rad_per_digit_step
+                      if self.config.gyro_heading else None)
+            mpc = self._mpc
+            odo.update(dl * mpc, dr * mpc, dtheta)
+            if measured:
+                self._xl, self._yl = line_point(odo.x, odo.y, odo.cos_t, odo.sin_t, self.config.offset_m, h)
+            if mode == "mapping":
+                self._record(frame.t_us, measured)
+                v_goal = self.config.mapping_speed_mps
+            else:
+                v_goal = self._fast_speed(odo.s) if self._prof_s else 0.0
+            if found:
+                self._lost_s = 0.0
+            else:
+                self._lost_s += self._dt
+                if self._lost_s > self.config.lost_stop_s and not self._stop:
+                    self._stop = "line_lost"
+        elif mode == "calibrate":
+            line.calibrate(frame.adc)
+            self._gyro_sum += frame.gyro[2]
+            self._gyro_n += 1
+            self._gyro_bias = self._gyro_sum / self._gyro_n
+        self._started = True
+
+        if driving and not self._stop:
+            if line.turn:
+                v_goal = 0.0                                         # right angle / line lost: brake, pivot
+            dv = v_goal - self._v_base                               # base speed ramp, 4.2
+            dv_max = self._dv_max
+            self._v_base = v_base = self._v_base + (dv_max if dv > dv_max else (-dv_max if dv < -dv_max else dv))
+            u = self._pid.step(h, measured)
+            half = 0.5 * u
+            vt_l, vt_r = v_base - half, v_base + half
+            volt_l = self._pi_l.step(vt_l - v_l, vbat)
+            volt_r = self._pi_r.step(vt_r - v_r, vbat)
+            k = self.config.duty_max / vbat
+            cmd.duty_left, cmd.duty_right, cmd.brake = round(volt_l * k), round(volt_r * k), False
+            if self._stop == "" and mode == "fast" and v_base == 0.0 and v_goal == 0.0:
+                self._stop = "map_end"
+        else:
+            u = vt_l = vt_r = 0.0
+            if self._stop:
+                self._v_base = 0.0
+            cmd.duty_left = cmd.duty_right = 0
+            cmd.brake = mode != "idle"
+
+        odo = self._odo
+        tel.mode, tel.stop_reason = mode, self._stop
+        tel.t_s = ((frame.t_us - self._t0_us) & U32) * 1e-6
+        tel.h_m, tel.line_found, tel.crossing = h, found, line.crossing
+        tel.x_m, tel.y_m, tel.theta_rad, tel.s_m = odo.x, odo.y, odo.theta, odo.s
+        tel.line_x_m, tel.line_y_m = self._xl, self._yl
+        tel.v_base_mps, tel.u_line_mps = self._v_base, u
+        tel.v_target_left_mps, tel.v_target_right_mps = vt_l, vt_r
+        tel.v_est_left_mps, tel.v_est_right_mps = v_l, v_r
+        tel.vbat_v = vbat
+        return cmd
+
+    # ------------------------------------------------------------------ laps
+    def _record(self, t_us: int, measured: bool) -> None:
+        """Mapping lap: a map sample at the start and then every spacing of travel or turn."""
+        odo = self._odo
+        self._seg_T += odo.T
+        self._seg_R += odo.R
+        if self._started:
+            if (odo.s - self._last_s < self.config.map_spacing_m
+                    and abs(odo.theta - self._last_theta) < self.config.map_angle_step_rad):
+                return
+            k_r = path_curvature(self._seg_T, self._seg_R)                   # 3.7
+            k_l = self._curv.add(self._xl, self._yl)                         # 3.2–3.5
+        else:
+            self._curv.reset(self._xl, self._yl, odo.theta)
+            k_r = k_l = 0.0
+        self._map.append((t_us - self._t0_us) & U32, odo.x, odo.y, odo.theta, odo.s, k_r,
+                         self._xl, self._yl, self._curv.s, k_l, measured)
+        self._seg_T = self._seg_R = 0.0
+        self._last_s, self._last_theta = odo.s, odo.theta
+
+    def _fast_speed(self, s: float) -> float:
+        """Fast lap: the profile speed at the travelled distance ``s`` (self-localisation by
+        arc length); past the map's end the mapping speed for the run-out, then 0."""
+        if s < self._s_end:
+            ps, i, last = self._prof_s, self._prof_i, len(self._prof_s) - 1
+            while i < last and ps[i + 1] <= s:
+                i += 1
+            self._prof_i = i
+            return self._prof_v[i]
+        return self.config.mapping_speed_mps if s < self._s_stop else 0.0

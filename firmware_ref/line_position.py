@@ -1,0 +1,121 @@
+"""Line position from the reflectance bar: thesis eqs. 2.1–2.4 plus calibration.
+
+Index 0 is the rightmost sensor (thesis k = 1). ``h`` is in metres, positive when
+the line is to the robot's left. What the thesis leaves open (docs/firmware.md):
+
+* line colour: for a black line the readings are inverted, ``w = u_max − u``
+  (2.1); for a white line on black (robotrace) the raw reading already falls on
+  the line, so ``w = u``. Either way the background normalises to p ≈ 1 (2.2–2.3)
+  and the line is the minimum of ``p``.
+* line found: some ``p_i < line_threshold``.
+* wide readings: more than ``max_line_sensors`` sensors see the line — no single
+  line can cover that many. One that reaches both edges of the bar is a crossing
+  (or an all-line mark): ``h`` keeps the value of the last normal reading. One that
+  reaches one edge only is a right angle (or a branch) seen from the bar: ``turn``
+  is set to that side (+1 left, −1 right) and ``h`` is that side's bar edge
+  ``±(n/2)·d``, so the robot turns into it (the firmware also brakes, see firmware.md).
+* line lost (no sensor sees it): if a turn is pending, or the line was last seen
+  more than a quarter of the bar's half-width off centre, ``turn`` is set (to that
+  side) and ``h`` is the bar edge on that side, so the robot turns back towards the
+  line; otherwise ``h`` keeps the last normal value (a gap seen near the centre:
+  straight on). ``turn`` is cleared by the next normal reading and by a crossing.
+* two separate lines (an oblique crossing, a side mark): the run of line sensors
+  whose minimum is nearest to the previous position is followed.
+* edge sensors: the thesis restricts ``k`` to 2..n−1; when the minimum is on an
+  edge sensor the vertex of 2.4 is taken with a virtual background neighbour
+  (p = 1) outside the bar, which keeps ``h`` continuous out to ±(n/2)·d.
+"""
+
+from __future__ import annotations
+
+
+def parabola_vertex(p_prev: float, p_k: float, p_next: float, k: int, n: int, pitch: float) -> float:
+    """Eq. 2.4 with 0-based ``k``: vertex of the parabola through sensors k−1, k, k+1 (m)."""
+    den = p_prev - 2.0 * p_k + p_next
+    frac = 0.5 * (p_prev - p_next) / den if den > 1e-12 else 0.0
+    return pitch * frac + pitch * (k - 0.5 * (n - 1))
+
+
+class LineSensor:
+    """Normalisation (2.1–2.3) and the line position (2.4) with the open cases handled."""
+
+    __slots__ = ("n", "pitch", "invert", "u_max", "threshold", "max_line", "lam", "p",
+                 "h", "h_line", "found", "crossing", "turn", "h_edge", "_cal_sum", "_cal_n")
+
+    def __init__(self, n: int, pitch_m: float, line_color: str, u_max: int,
+                 threshold: float, max_line_sensors: int) -> None:
+        self.n, self.pitch, self.u_max = n, pitch_m, u_max
+        self.invert = line_color == "black"
+        self.threshold, self.max_line = threshold, max_line_sensors
+        self.lam = [1.0 / u_max] * n   # uncalibrated: p = w / u_max
+        self.p = [0.0] * n
+        self.h_edge = 0.5 * n * pitch_m
+        self.h = self.h_line = 0.0
+        self.found, self.crossing, self.turn = False, False, 0
+        self._cal_sum, self._cal_n = [0] * n, 0
+
+    # ------------------------------------------------------------------ calibration (2.3)
+    def start_calibration(self) -> None:
+        self._cal_sum, self._cal_n = [0] * self.n, 0
+
+    def calibrate(self, adc: list[int]) -> None:
+        """Accumulate one reading over the background; λ_i = 1 / mean(w_w,i) (2.3)."""
+        u_max, s = self.u_max, self._cal_sum
+        for i, u in enumerate(adc):
+            s[i] += (u_max - u) if self.invert else u
+        self._cal_n += 1
+        self.lam = [self._cal_n / w if w > 0 else 1.0 for w in s]
+
+    # ------------------------------------------------------------------ one reading
+    def update(self, adc: list[int]) -> float:
+        """Refresh ``p`` (2.1, 2.2), ``h`` (2.4), ``found`` and ``crossing`` from one reading."""
+        lam, p, thr, u_max = self.lam, self.p, self.threshold, self.u_max
+        if self.invert:
+            for i, u in enumerate(adc):
+                p[i] = (u_max - u) * lam[i]
+        else:
+            for i, u in enumerate(adc):
+                p[i] = u * lam[i]
+        pmin = min(p)
+        if pmin >= thr:                                  # line lost
+            self.found = self.crossing = False
+            if not self.turn:
+                h = self.h_line
+                self.turn = 1 if h > 0.25 * self.h_edge else (-1 if h < -0.25 * self.h_edge else 0)
+            self.h = self.turn * self.h_edge if self.turn else self.h_line
+            return self.h
+        on = [i for i, v in enumerate(p) if v < thr]
+        self.found = True
+        n = self.n
+        if len(on) > self.max_line:                      # wide reading
+            self.crossing = True
+            right, left = on[0] == 0, on[-1] == n - 1
+            self.turn = 0 if right == left else (1 if left else -1)
+            self.h = self.turn * self.h_edge if self.turn else self.h_line
+            return self.h
+        self.crossing, self.turn = False, 0
+        if on[-1] - on[0] + 1 == len(on):
+            k = p.index(pmin)
+        else:
+            k = self._nearest_run_minimum(on)
+        p_prev = p[k - 1] if k > 0 else 1.0
+        p_next = p[k + 1] if k < n - 1 else 1.0
+        self.h = self.h_line = parabola_vertex(p_prev, p[k], p_next, k, n, self.pitch)
+        return self.h
+
+    def _nearest_run_minimum(self, on: list[int]) -> int:
+        """Of several separate runs of line sensors, the minimum of the run nearest the last ``h``."""
+        p, n, pitch = self.p, self.n, self.pitch
+        last = self.h_line / pitch + 0.5 * (n - 1)       # previous position in sensor units
+        best_k, best_d = on[0], float("inf")
+        start = on[0]
+        for j, i in enumerate(on):
+            if j + 1 == len(on) or on[j + 1] != i + 1:   # run start..i ends here
+                run = range(start, i + 1)
+                k = min(run, key=p.__getitem__)
+                d = abs(k - last)
+                if d < best_d:
+                    best_k, best_d = k, d
+                if j + 1 < len(on):
+                    start = on[j + 1]
+        return best_k

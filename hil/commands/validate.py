@@ -1,0 +1,58 @@
+"""``hil validate FILE...``: check scenario files; one line per problem, exit 2 if any."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hil.scenario_loader import LoadedScenario, ScenarioError, check_file
+
+SUFFIXES = (".yaml", ".yml")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("validate", help="check scenario files (exit 2 on any problem)",
+                                   description=__doc__.splitlines()[0])
+    parser.add_argument("paths", nargs="+", metavar="FILE", help="scenario files, or folders to search for *.yaml")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    ok = True
+    for name in args.paths:
+        if Path(name).is_dir() and not expand([name]):
+            ok = False
+            print(f"{name}: no *.yaml files in this folder", file=sys.stderr)
+    for path in expand(args.paths):
+        try:
+            print(f"ok  {path}  ({summary(check_file(path))})")
+        except ScenarioError as err:
+            ok = False
+            for problem in err.problems:
+                print(problem, file=sys.stderr)
+    return 0 if ok else 2
+
+
+def expand(paths: list[str]) -> list[Path]:
+    """Files as given; folders replaced by the scenario files below them (sorted)."""
+    out: list[Path] = []
+    for name in paths:
+        path = Path(name)
+        if path.is_dir():
+            out.extend(sorted(p for p in path.rglob("*") if p.suffix in SUFFIXES and p.is_file()))
+        else:
+            out.append(path)
+    return out
+
+
+def summary(loaded: LoadedScenario | None) -> str:
+    """``name, N runs: offsets × seeds, track length`` (or ``base file``)."""
+    if loaded is None:
+        return "base file"
+    sc = loaded.scenario
+    offsets, seeds = len(sc.robot.offsets_mm), len(sc.run.seed_list)
+    runs = offsets * seeds
+    closed = " closed" if loaded.track.closed else ""
+    return (f"{sc.name}, {runs} run{'s' * (runs != 1)}: {offsets} offset{'s' * (offsets != 1)}"
+            f" × {seeds} seed{'s' * (seeds != 1)}, track {loaded.track.length_m:.3f} m{closed}")

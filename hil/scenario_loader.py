@@ -1,0 +1,455 @@
+"""Load scenario files: safe YAML, ``extends`` merging, source lines, readable errors.
+
+``load_scenario(path)`` returns a :class:`LoadedScenario` or raises
+:class:`ScenarioError`, whose problems read ``file:line: field.path: message``.
+Every field path of the merged document maps to the file and line that supplied
+it, so a problem in a base file points into the base file.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import UnionType
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from device_models.track import Track, build_track
+from hil.errors import HilError
+from hil.scenario import SEGMENT_KINDS, Scenario
+
+FieldPath = tuple[str | int, ...]
+Source = tuple[str, int | None]  # (file as shown to the user, 1-based line)
+
+MAX_NODES = 100_000  # a bigger document is an alias bomb, not a scenario
+_MAP_TAG = "tag:yaml.org,2002:map"
+_SEQ_TAG = "tag:yaml.org,2002:seq"
+
+
+# --------------------------------------------------------------------------- results and errors
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with a scenario file."""
+
+    file: str
+    line: int | None
+    field: str  # dotted field path, "" when the problem is not about one field
+    message: str
+
+    def __str__(self) -> str:
+        where = f"{self.file}:{self.line}" if self.line else self.file
+        return ": ".join(part for part in (where, self.field, self.message) if part)
+
+
+class ScenarioError(HilError):
+    """A scenario file is invalid; ``problems`` lists every problem found."""
+
+    def __init__(self, problems: list[Problem]) -> None:
+        self.problems = problems
+        super().__init__("\n".join(map(str, problems)))
+
+
+@dataclass
+class LoadedScenario:
+    """A validated scenario and where it came from.
+
+    ``path`` is the file as given, ``base_dir`` its (absolute) folder, ``raw`` the
+    merged document (``track.file`` made absolute), ``sources`` maps each field
+    path to the (file, line) that supplied it, ``track`` is the built track of
+    ``scenario.track`` (rebuild it if you replace the scenario's track).
+    """
+
+    scenario: Scenario
+    path: Path
+    base_dir: Path
+    raw: dict[str, Any]
+    sources: dict[FieldPath, Source] = field(repr=False)
+    track: Track = field(repr=False)
+
+
+@dataclass
+class _Document:
+    """One file's merged tree, before schema validation."""
+
+    display: str
+    real: Path
+    raw: dict[str, Any]
+    sources: dict[FieldPath, Source]
+    files: dict[str, Path]  # shown name → real path, for every file of the extends chain
+    track_file: str | None = None  # track.file as written, before it is made absolute
+
+
+# --------------------------------------------------------------------------- public API
+def load_scenario(path: str | os.PathLike[str]) -> LoadedScenario:
+    """Read, merge, validate a scenario file and build its track; raise :class:`ScenarioError`."""
+    doc = _read_document(Path(path))
+    if doc.raw.get("base") is True:
+        raise ScenarioError([_problem(doc.sources, ("base",), "a base file is extended by scenarios, not run")])
+    return _validate(doc)
+
+
+def check_file(path: str | os.PathLike[str]) -> LoadedScenario | None:
+    """Validate a scenario or a base file (``base: true``): ``None`` for a valid base file."""
+    doc = _read_document(Path(path))
+    if doc.raw.get("base") is True:
+        _check_base(doc)
+        return None
+    return _validate(doc)
+
+
+# --------------------------------------------------------------------------- reading YAML
+def _read_document(path: Path) -> _Document:
+    """The merged document of ``path`` and its bases, with ``track.file`` made absolute."""
+    doc = _read_chain(path, str(path), ())
+    _resolve_track_file(doc)
+    return doc
+
+
+def _read_chain(path: Path, display: str, chain: tuple[Path, ...]) -> _Document:
+    """Parse ``path`` and, recursively, the files it extends; merge them (this file wins)."""
+    real = path.resolve()
+    raw, sources = _parse(_read_text(path, display), display)
+    doc = _Document(display, real, raw, sources, {display: real})
+    if raw.get("extends") is None:
+        return doc
+    base = _read_chain(*_extends_target(doc, chain + (real,)), chain + (real,))
+    return _merge_documents(base, doc)
+
+
+def _read_text(path: Path, display: str) -> str:
+    try:
+        return path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        message = f"not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start})"
+    except OSError as err:
+        message = f"cannot read: {err.strerror or err}"
+    raise ScenarioError([Problem(display, None, "", message)]) from None
+
+
+def _parse(text: str, display: str) -> tuple[dict[str, Any], dict[FieldPath, Source]]:
+    """Safe-load one YAML document into plain data plus a field path → (file, line) map."""
+    loader = None
+    try:
+        loader = yaml.SafeLoader(text)
+        root = loader.get_single_node()
+        if root is None:
+            raise ScenarioError([Problem(display, None, "", "empty file: expected a mapping of sections")])
+        walker = _Walker(loader, display)
+        data = walker.build(root, (), root.start_mark.line + 1)
+    except yaml.MarkedYAMLError as err:
+        raise ScenarioError([_yaml_problem(err, display)]) from None
+    except yaml.YAMLError as err:  # reader errors (bad characters) carry a position only
+        line = text.count("\n", 0, getattr(err, "position", 0)) + 1
+        message = f"YAML syntax error: {_one_line(str(err).splitlines()[0])}"
+        raise ScenarioError([Problem(display, line, "", message)]) from None
+    finally:
+        if loader is not None:
+            loader.dispose()
+    if walker.problems:
+        raise ScenarioError(walker.problems)
+    if not isinstance(data, dict):
+        message = f"the top level must be a mapping of sections (name, track, robot, ...), got {_show(data)}"
+        raise ScenarioError([Problem(display, root.start_mark.line + 1, "", message)])
+    return data, walker.sources
+
+
+def _yaml_problem(err: yaml.MarkedYAMLError, display: str) -> Problem:
+    """``YAML syntax error: problem (context at line N)``; unsupported tags say so."""
+    mark = err.problem_mark or err.context_mark
+    text = _one_line(err.problem or "").replace("tag:yaml.org,2002:", "!!")
+    if err.context and err.context_mark and err.context_mark is not mark:
+        text += f" ({_one_line(err.context)} at line {err.context_mark.line + 1})"
+    kind = "unsupported YAML" if isinstance(err, yaml.constructor.ConstructorError) else "YAML syntax error"
+    return Problem(display, mark.line + 1 if mark else None, "", f"{kind}: {text}")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+class _Walker:
+    """Builds plain data from a composed YAML node tree, recording each node's line."""
+
+    def __init__(self, loader: yaml.SafeLoader, display: str) -> None:
+        self.loader = loader
+        self.display = display
+        self.sources: dict[FieldPath, Source] = {}
+        self.problems: list[Problem] = []
+        self._active: set[int] = set()
+        self._count = 0
+
+    def build(self, node: yaml.Node, path: FieldPath, line: int) -> Any:
+        self._count += 1
+        if self._count > MAX_NODES:
+            raise ScenarioError([Problem(self.display, line, "", f"document too large (over {MAX_NODES} values)")])
+        if id(node) in self._active:
+            raise ScenarioError([Problem(self.display, line, _dotted(path), "recursive YAML alias")])
+        self.sources[path] = (self.display, line)
+        if node.tag not in (_MAP_TAG, _SEQ_TAG):
+            return self.loader.construct_object(node, deep=True)  # scalars; other tags raise
+        self._active.add(id(node))
+        try:
+            return self._mapping(node, path) if node.tag == _MAP_TAG else self._sequence(node, path)
+        finally:
+            self._active.discard(id(node))
+
+    def _mapping(self, node: yaml.MappingNode, path: FieldPath) -> dict[str, Any]:
+        self.loader.flatten_mapping(node)  # applies YAML merge keys (<<)
+        out: dict[str, Any] = {}
+        for key_node, value_node in node.value:
+            key, line = self.loader.construct_object(key_node, deep=True), key_node.start_mark.line + 1
+            if not isinstance(key, str):
+                message = f"keys must be text, got {_show(key)}"
+                self.problems.append(Problem(self.display, line, _dotted(path), message))
+            elif key in out:
+                self.problems.append(Problem(self.display, line, _dotted(path + (key,)), "duplicate key"))
+            else:
+                out[key] = self.build(value_node, path + (key,), line)
+        return out
+
+    def _sequence(self, node: yaml.SequenceNode, path: FieldPath) -> list[Any]:
+        return [self.build(item, path + (i,), item.start_mark.line + 1) for i, item in enumerate(node.value)]
+
+
+# --------------------------------------------------------------------------- extends
+def _extends_target(doc: _Document, chain: tuple[Path, ...]) -> tuple[Path, str]:
+    """The (path, shown name) of the file ``doc`` extends, checked to exist and not loop."""
+    target = doc.raw["extends"]
+    if not isinstance(target, str) or not target:
+        raise ScenarioError([_problem(doc.sources, ("extends",), f"expected a file name, got {_show(target)}")])
+    path = doc.real.parent / target
+    display = os.path.normpath(os.path.join(os.path.dirname(doc.display), target))
+    if path.resolve() in chain:
+        cycle = " → ".join(os.path.basename(p) for p in (*chain[chain.index(path.resolve()):], path))
+        raise ScenarioError([_problem(doc.sources, ("extends",), f"cycle: {cycle}")])
+    if not path.is_file():
+        raise ScenarioError([_problem(doc.sources, ("extends",), f"no such file '{target}'")])
+    return path, display
+
+
+def _merge_documents(base: _Document, over: _Document) -> _Document:
+    """``over`` on top of ``base``: mappings merge key by key, anything else replaces."""
+    base.raw.pop("base", None)  # being a base file is not inherited
+    sources = dict(over.sources)
+    raw = _merge(base.raw, over.raw, (), base.sources, sources)
+    return _Document(over.display, over.real, raw, sources, {**base.files, **over.files})
+
+
+def _merge(base: Any, over: Any, path: FieldPath, base_sources: dict[FieldPath, Source],
+           sources: dict[FieldPath, Source]) -> Any:
+    if not (isinstance(base, dict) and isinstance(over, dict)):
+        return over
+    merged = dict(over)
+    for key, value in base.items():
+        if key in over:
+            merged[key] = _merge(value, over[key], path + (key,), base_sources, sources)
+        else:
+            merged[key] = value
+            sub = path + (key,)
+            sources.update((p, s) for p, s in base_sources.items() if p[: len(sub)] == sub)
+    return merged
+
+
+def _resolve_track_file(doc: _Document) -> None:
+    """Make ``track.file`` absolute, relative to the file that wrote it."""
+    track = doc.raw.get("track")
+    if isinstance(track, dict) and isinstance(track.get("file"), str):
+        writer = doc.files[doc.sources[("track", "file")][0]]
+        doc.track_file = track["file"]
+        track["file"] = str((writer.parent / track["file"]).resolve())
+
+
+# --------------------------------------------------------------------------- validation
+def _validate(doc: _Document) -> LoadedScenario:
+    problems = _missing_track_file(doc)
+    try:
+        scenario = Scenario.model_validate(doc.raw)
+    except ValidationError as err:
+        raise ScenarioError(_schema_problems(err, doc) + problems) from None
+    if problems:
+        raise ScenarioError(problems)
+    return LoadedScenario(scenario, Path(doc.display), doc.real.parent, doc.raw, doc.sources,
+                          _build_track(scenario, doc))
+
+
+def _check_base(doc: _Document) -> None:
+    """Validate a base file: as a scenario, except that it may omit ``name`` and ``track``."""
+    problems = _missing_track_file(doc)
+    try:
+        Scenario.model_validate(doc.raw)
+    except ValidationError as err:
+        problems = _schema_problems(err, doc, optional=frozenset({("name",), ("track",)})) + problems
+    if problems:
+        raise ScenarioError(problems)
+
+
+def _missing_track_file(doc: _Document) -> list[Problem]:
+    if doc.track_file is None or Path(doc.raw["track"]["file"]).is_file():
+        return []
+    message = f"no such file '{doc.track_file}' ({doc.raw['track']['file']})"
+    return [_problem(doc.sources, ("track", "file"), message)]
+
+
+def _build_track(scenario: Scenario, doc: _Document) -> Track:
+    """Build the track geometry; report its errors on the ``track.file`` (or ``track``) line."""
+    try:
+        return build_track(scenario.track, doc.real.parent)
+    except HilError as err:
+        field_path = ("track", "file") if scenario.track.file else ("track",)
+        raise ScenarioError([_problem(doc.sources, field_path, str(err))]) from None
+
+
+# --------------------------------------------------------------------------- pydantic errors → problems
+def _schema_problems(err: ValidationError, doc: _Document,
+                     optional: frozenset[FieldPath] = frozenset()) -> list[Problem]:
+    """One problem per pydantic error; a missing key listed in ``optional`` is no problem."""
+    problems = []
+    for error in err.errors():
+        if error["type"] == "missing" and error["loc"] in optional:
+            continue
+        loc = _clean_loc(error["loc"], doc.raw, error["type"])
+        problems.append(_problem(doc.sources, loc, _message(error, loc)))
+    return sorted(problems, key=lambda p: (p.file, p.line or 0))
+
+
+def _clean_loc(loc: tuple[Any, ...], raw: Any, kind: str) -> FieldPath:
+    """Drop the union tags pydantic puts into ``loc`` (parts that name nothing in the data).
+
+    A part that is absent from the data is kept only when it is the missing key itself.
+    """
+    out: list[str | int] = []
+    node = raw
+    for i, part in enumerate(loc):
+        in_dict = isinstance(node, dict) and part in node
+        if in_dict or isinstance(node, list) and isinstance(part, int) and part < len(node):
+            out.append(part)
+            node = node[part]
+        elif i == len(loc) - 1 and kind == "missing":
+            out.append(part)
+    return tuple(out)
+
+
+def _message(error: dict[str, Any], loc: FieldPath) -> str:
+    kind, value, ctx = error["type"], error.get("input"), error.get("ctx") or {}
+    if kind == "extra_forbidden":
+        return _unknown_key(str(loc[-1]), _allowed_keys(loc[:-1]))
+    if kind == "segment_kind":
+        return _segment_kind_message(value)
+    if kind == "missing":
+        return "required item is missing" if isinstance(loc[-1], int) else "required key is missing"
+    if kind in _EXPECTED:
+        return f"expected {_EXPECTED[kind]}, got {_show(value)}"
+    if kind in _COMPARE:
+        op, key = _COMPARE[kind]
+        return f"must be {op} {ctx[key]:g}, got {_show(value)}"
+    if kind == "literal_error":
+        return f"expected {ctx['expected']}, got {_show(value)}"
+    if kind in ("too_short", "too_long"):
+        return f"expected {_count(ctx)} items, got {ctx.get('actual_length')}"
+    if kind in ("value_error", "assertion_error"):
+        return str(ctx.get("error", error["msg"]))
+    return error["msg"][0].lower() + error["msg"][1:]
+
+
+_EXPECTED = {
+    "float_type": "a number", "float_parsing": "a number", "finite_number": "a finite number",
+    "int_type": "an integer", "int_parsing": "an integer", "int_from_float": "an integer",
+    "bool_type": "true or false", "bool_parsing": "true or false", "string_type": "text",
+    "list_type": "a list", "tuple_type": "a list", "model_type": "a mapping", "dict_type": "a mapping",
+    "model_attributes_type": "a mapping",
+}
+_COMPARE = {"greater_than": (">", "gt"), "greater_than_equal": ("≥", "ge"),
+            "less_than": ("<", "lt"), "less_than_equal": ("≤", "le")}
+
+
+def _count(ctx: dict[str, Any]) -> str:
+    lo, hi = ctx.get("min_length"), ctx.get("max_length")
+    if lo == hi:
+        return str(lo)
+    if hi is None:
+        return f"at least {lo}"
+    return f"at most {hi}" if lo is None else f"{lo} to {hi}"
+
+
+def _unknown_key(key: str, allowed: list[str]) -> str:
+    close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
+    if close:
+        return f"unknown key '{key}' (typo of '{close[0]}'?)"
+    return f"unknown key '{key}' (allowed: {', '.join(allowed)})" if allowed else f"unknown key '{key}'"
+
+
+def _segment_kind_message(value: Any) -> str:
+    kinds = ", ".join(f"'{k}'" for k in SEGMENT_KINDS)
+    if not isinstance(value, dict):
+        return f"expected a mapping with one of {kinds}, got {_show(value)}"
+    given = [str(k) for k in value]
+    if len(given) == 1:
+        return _unknown_key(given[0], list(SEGMENT_KINDS)).replace("unknown key", "unknown segment kind")
+    return f"a segment has exactly one of {kinds}, got {', '.join(map(repr, given)) or 'none'}"
+
+
+def _allowed_keys(loc: FieldPath) -> list[str]:
+    """Field names of the model(s) at ``loc`` in the schema."""
+    types: list[Any] = [Scenario]
+    for part in loc:
+        types = [child for tp in types for child in _children(tp, part)]
+    names = {name for tp in types for t in _members(tp) if _is_model(t) for name in t.model_fields}
+    return sorted(names)
+
+
+def _children(tp: Any, part: str | int) -> list[Any]:
+    out = []
+    for t in _members(tp):
+        if _is_model(t) and isinstance(part, str) and part in t.model_fields:
+            out.append(t.model_fields[part].annotation)
+        elif isinstance(part, int) and typing.get_origin(t) in (list, tuple):
+            out.extend(typing.get_args(t))
+    return out
+
+
+def _members(tp: Any) -> list[Any]:
+    """``tp`` with ``Annotated`` and unions unwrapped."""
+    if typing.get_origin(tp) is typing.Annotated:
+        return _members(typing.get_args(tp)[0])
+    if typing.get_origin(tp) in (typing.Union, UnionType):
+        return [m for arg in typing.get_args(tp) for m in _members(arg)]
+    return [tp]
+
+
+def _is_model(tp: Any) -> bool:
+    return isinstance(tp, type) and issubclass(tp, BaseModel)
+
+
+# --------------------------------------------------------------------------- helpers
+def _problem(sources: dict[FieldPath, Source], path: FieldPath, message: str) -> Problem:
+    file, line = _source_of(sources, path)
+    return Problem(file, line, _dotted(path), message)
+
+
+def _source_of(sources: dict[FieldPath, Source], path: FieldPath) -> Source:
+    """Source of ``path``, or of its nearest ancestor present in the files (the root always is)."""
+    return next(sources[path[:n]] for n in range(len(path), -1, -1) if path[:n] in sources)
+
+
+def _dotted(path: FieldPath) -> str:
+    return ".".join(map(str, path))
+
+
+def _show(value: Any) -> str:
+    """A short, YAML-flavoured rendering of a value for messages."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return repr(value if len(value) <= 40 else value[:37] + "...")
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, (list, tuple)):
+        return "a list"
+    return str(value)

@@ -1,0 +1,30 @@
+# yaml-language-server: $schema=../../hil/schema/scenario.schema.json
+#
+# Thesis experiment 5.2: seven offsets × seven mapping runs on the default track.
+# Mapping error (equal line length) rises with the offset; shape error per offset.
+# The plant's wheel base is 1 % larger than the firmware believes (a systematic
+# error, as on a real robot), so orientation errors build up in the turns and are
+# amplified by l (eq. 3.24).
+schema_version: 1
+name: thesis-offset-sweep
+description: Offsets 50–200 mm × 7 seeds, mapping lap on the default track (thesis 5.2).
+extends: ../default.yaml
+
+robot:
+  offset_mm: [50, 75, 100, 125, 150, 175, 200]
+
+plant:
+  true_wheel_base_mm: 151.5
+
+run:
+  mode: mapping
+  seeds: 7
+
+specs:
+  mapping_error:
+    max_mean_mm: 80.0
+    max_max_mm: 200.0
+  shape_error:
+    max_mean_mm: 15.0
+  stays_on_line:
+    reference: sensor_bar

@@ -1,0 +1,3 @@
+# a list at the top level
+- name: not-mapping
+- track: {}
