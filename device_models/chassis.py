@@ -20,6 +20,7 @@ the equations.
 from __future__ import annotations
 
 import math
+from math import cos, sin
 
 from device_models.motor import MotorConstants
 from hil.scenario import PlantSpec, RobotSpec
@@ -194,7 +195,7 @@ class Chassis:
         self.accel_x = (v - v0) / dt - w * vy
         self.accel_y = (vy - vy0) / dt + w * v
         th = self.theta + 0.5 * dt * w  # midpoint heading
-        c, s = math.cos(th), math.sin(th)
+        c, s = cos(th), sin(th)
         self.x += dt * (v * c - vy * s)
         self.y += dt * (v * s + vy * c)
         self.theta += dt * w

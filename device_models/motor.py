@@ -27,7 +27,7 @@ class MotorConstants:
     ``k_t < k_e`` in SI: the ratio is the gearbox efficiency the figures imply.
     """
 
-    __slots__ = ("resistance_ohm", "k_e", "k_t", "friction_nm", "inertia_kgm2", "current_limit_a", "gear_ratio")
+    __slots__ = ("resistance_ohm", "k_e", "k_t", "friction_nm", "inertia_kgm2", "current_limit_a")
 
     def __init__(self, spec: MotorSpec) -> None:
         if spec.free_current_a >= spec.stall_current_a:
@@ -39,7 +39,6 @@ class MotorConstants:
         self.friction_nm = self.k_t * spec.free_current_a
         self.inertia_kgm2 = spec.rotor_inertia_kgm2 * spec.gear_ratio**2
         self.current_limit_a = spec.current_limit_a
-        self.gear_ratio = spec.gear_ratio
 
     def steady_speed(self, voltage_v: float) -> float:
         """Unloaded steady wheel speed (rad/s) at a terminal voltage: ``k_t(V − k_e ω)/R = τ_c``."""

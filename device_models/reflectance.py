@@ -5,8 +5,9 @@ Each sensor sees a disc footprint on the floor; its reading is linear in the fra
 
     counts = U_bg,i + (U_line,i − U_bg,i)·C(|d|) + noise,   rounded, clipped to 0..4095
 
-``U`` over black is ``black_counts`` (the phototransistor's pull-up wins: voltage is
-higher over black, thesis 2.1); over white it is ``black + (white − black)·g_i·(h₀/h)²``:
+``U`` over black is ``black_counts`` (little IR comes back, the phototransistor barely
+conducts and its pull-up holds the voltage high: thesis 2.1); over white it is
+``black + (white − black)·g_i·(h₀/h)²``:
 per-sensor gain ``g_i ~ 1 + gain_spread·N(0,1)``, inverse-square fall of the reflected
 light with the height ``h``; both shifted by a per-sensor offset
 ``offset_spread·N(0,1)`` and lowered by ambient light. The bar height changes with the
@@ -100,14 +101,13 @@ class ReflectanceArray:
         (float / rounded and clipped); ``background`` shows bare background everywhere.
         """
         n = self.n
+        out[:] = ipre[ik:ik + n]  # background everywhere, then the sensors the line reaches
         if background:
-            out[:] = ipre[ik:ik + n]
             return
         table, inv, reach, delta = self._table, self._inv_step, self.reach_m, self._delta
-        for i in range(n):
-            a = lateral[i]
+        i = 0
+        for a in lateral:
             if -reach < a < reach:
                 u = fpre[fk + i] + delta[i] * table[floor((a if a > 0.0 else -a) * inv)]
                 out[i] = 0 if u <= 0.0 else (ADC_MAX if u >= ADC_MAX else floor(u + 0.5))
-            else:
-                out[i] = ipre[ik + i]
+            i += 1

@@ -39,10 +39,12 @@ CLOSE_TOL_M = 0.5e-3  # a closed segment course must end this near its start
 CLOSE_HEADING_TOL_RAD = math.radians(0.5)
 COLLINEAR_TOL_M = 1e-6  # vertices this close to a straight piece are merged for the queries
 SAMPLE_SPACING_M = 0.005  # dense resampling for Track.project
+MAX_PIECE_M = 0.05  # longer straight pieces are cut, so that a crossing spoils few of them
 CHUNK_M = 0.04  # pieces cut into chunks of at most this for the index precomputation
-CELL_M = 0.01  # cursor grid cell
+CELL_M = 0.02  # cursor grid cell
 REACH_M = 0.12  # default cursor reach: farther points get lateral = inf
 _KEY = 1 << 22  # grid key = ix * _KEY + iy
+_WALK = 3  # pieces a cursor walks from its hint before asking the grid
 
 
 # --------------------------------------------------------------------------- building
@@ -191,15 +193,17 @@ def _point_polyline(xy: np.ndarray, closed: bool) -> _Polyline:
 
 
 def _chord_curvature(xy: np.ndarray, s: np.ndarray, closed: bool, corner_s: np.ndarray) -> np.ndarray:
-    """Curvature at each vertex: eqs 3.2–3.5 on the chords between the points at s − h, s, s + h.
+    """Curvature at each vertex: eqs 3.2–3.5 on the two chords joining vertices about h apart.
 
-    The three points are interpolated on the polyline with h =
-    :data:`CURVATURE_HALF_WINDOW_M`, so the curvature is averaged over 2h: exact
-    (1/R) inside an arc longer than 2h, and a point noise σ gives a curvature noise of
-    about 2σ/h². The window stops at the ends of an open course and at corners
-    (a corner vertex gets the curvature of the side leaving it).
+    For vertex i the chords run from the vertex nearest s_i − h to vertex i and on to
+    the vertex nearest s_i + h (h = :data:`CURVATURE_HALF_WINDOW_M`); K = Δα / Δs with
+    Δα the turn between the chords and Δs half the arc length spanned. Three points
+    of a circle give exactly 1/R, so the curvature is exact inside an arc longer than
+    2h and averaged over 2h elsewhere; a point noise σ gives a curvature noise of about
+    2σ/h². The window stops at the ends of an open course and at corners (a corner
+    vertex gets the curvature of the side leaving it).
     """
-    length = s[-1]
+    n, length = len(s), s[-1]
     lo, hi = s - CURVATURE_HALF_WINDOW_M, s + CURVATURE_HALF_WINDOW_M
     if not closed:
         lo, hi = np.maximum(lo, 0.0), np.minimum(hi, length)
@@ -208,15 +212,24 @@ def _chord_curvature(xy: np.ndarray, s: np.ndarray, closed: bool, corner_s: np.n
         i = np.searchsorted(cs, s, side="right")
         lo = np.maximum(lo, np.where(i > 0, cs[np.maximum(i - 1, 0)], -np.inf))
         hi = np.minimum(hi, np.where(i < len(cs), cs[np.minimum(i, len(cs) - 1)], np.inf))
-    mid = np.where((lo < s) & (s < hi), s, (lo + hi) / 2.0)
-    if closed:
-        at = lambda q: np.column_stack([np.interp(q, s[:-1], xy[:-1, c], period=length) for c in (0, 1)])  # noqa: E731
+    if closed:  # three laps of vertices, so that the windows need no wrapping
+        ext_s = np.concatenate([s[:-1] - length, s[:-1], s[:-1] + length])
+        ext_xy = np.vstack([xy[:-1], xy[:-1], xy[:-1]])
+        own = np.arange(n) + n - 1
     else:
-        at = lambda q: np.column_stack([np.interp(q, s, xy[:, c]) for c in (0, 1)])  # noqa: E731
-    a, b, c = at(lo), at(mid), at(hi)
+        ext_s, ext_xy, own = s, xy, np.arange(n)
+    ia, ic = _nearest_index(ext_s, lo), _nearest_index(ext_s, hi)
+    ib = np.where((lo < s) & (s < hi), own, _nearest_index(ext_s, (lo + hi) / 2.0))
+    a, b, c = ext_xy[ia], ext_xy[ib], ext_xy[ic]
     turn = _wrap(np.arctan2(c[:, 1] - b[:, 1], c[:, 0] - b[:, 0]) - np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0]))
-    span = (hi - lo) / 2.0
-    return np.where(span > 1e-9, turn / np.maximum(span, 1e-9), 0.0)
+    ok = (ia < ib) & (ib < ic)
+    return np.where(ok, turn / np.where(ok, (ext_s[ic] - ext_s[ia]) / 2.0, 1.0), 0.0)
+
+
+def _nearest_index(s: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Index of the value of the sorted ``s`` nearest each ``q``."""
+    j = np.clip(np.searchsorted(s, q), 1, len(s) - 1)
+    return np.where(q - s[j - 1] <= s[j] - q, j - 1, j)
 
 
 def _wrap(angle):
@@ -252,9 +265,9 @@ class Track:
         self.source = source
         self.file_line_width_m = None if file is None or file.line_width_mm is None else file.line_width_mm / 1000.0
         self.meta = {} if file is None else dict(file.meta)
-        self.corners_s = np.where(line.corners == len(line.s) - 1, 0.0, line.s[line.corners]) if closed \
-            else line.s[line.corners]
-        self.corner_turns = line.corner_turns
+        corners_s = np.where(line.corners == len(line.s) - 1, 0.0, line.s[line.corners])  # closing corner at 0
+        order = np.argsort(corners_s, kind="stable")
+        self.corners_s, self.corner_turns = corners_s[order], line.corner_turns[order]
         n = int(math.floor(self.length_m / marker_spacing_m + 1e-9))
         self.markers_s = np.arange(n + 1) * marker_spacing_m
         if closed and n > 0 and abs(self.markers_s[-1] - self.length_m) < 1e-9:
@@ -326,29 +339,33 @@ class _Pieces:
 
     def __init__(self, xy: np.ndarray, s: np.ndarray, closed: bool, corners: np.ndarray) -> None:
         keep = _simplify(xy, np.unique(np.concatenate([[0, len(xy) - 1], corners])))
+        vertex, vertex_s = _subdivide(xy[keep], s[keep], MAX_PIECE_M)
         self.closed = closed
-        self.a, self.b = xy[keep[:-1]], xy[keep[1:]]
+        self.a, self.b = vertex[:-1], vertex[1:]
         d = self.b - self.a
         self.length = np.hypot(d[:, 0], d[:, 1])
         self.u = d / self.length[:, None]
-        self.s0 = s[keep[:-1]]
-        self.s_per_m = (s[keep[1:]] - self.s0) / self.length
+        self.s0 = vertex_s[:-1]
+        self.s_per_m = (vertex_s[1:] - self.s0) / self.length
         direction = np.arctan2(d[:, 1], d[:, 0])
         start_turn = np.zeros(len(self.length))  # turn at each piece's start vertex
         start_turn[1:] = _wrap(np.diff(direction))
         if closed:
             start_turn[0] = _wrap(direction[0] - direction[-1])
+        self.end_turn = np.append(start_turn[1:], start_turn[0] if closed else 0.0)
         self.tan_start = np.tan(np.clip(start_turn, -3.14159, 3.14159) / 2.0)  # bisector slope, tan(β/2)
         self.tan_end = np.append(self.tan_start[1:], self.tan_start[0] if closed else 0.0)
-        counts = np.ceil(self.length / SAMPLE_SPACING_M).astype(int) + 1
-        self.sample_piece = np.repeat(np.arange(len(counts)), counts)
-        frac = (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)) / np.repeat(counts - 1, counts)
-        self.samples = self.a[self.sample_piece] + frac[:, None] * d[self.sample_piece]
+        n = len(self.length)
+        self.next = np.append(np.arange(1, n), 0 if closed else -1)
+        self.prev = np.append(n - 1 if closed else -1, np.arange(n - 1))
+        # a point nearest to a vertex is outside its turn (0: no turn there, the piece's side counts)
+        self.side_end = np.where(self.next >= 0, -np.sign(self.end_turn), 0.0)
+        self.side_start = np.where(self.prev >= 0, self.side_end[self.prev], 0.0)
+        owner, f0, _ = _parts(self.length, SAMPLE_SPACING_M)  # samples: every part's start and each piece's end
+        self.sample_piece = np.concatenate([owner, np.arange(n)])
+        self.samples = np.vstack([self.a[owner] + f0[:, None] * d[owner], self.b])
         self.tree = cKDTree(self.samples)
-        count = np.ceil(self.length / CHUNK_M).astype(int)
-        self.chunk_piece = np.repeat(np.arange(len(count)), count)
-        k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-        f0, f1 = k / count[self.chunk_piece], (k + 1) / count[self.chunk_piece]
+        self.chunk_piece, f0, f1 = _parts(self.length, CHUNK_M)
         self.chunk0 = self.a[self.chunk_piece] + f0[:, None] * d[self.chunk_piece]
         self.chunk1 = self.a[self.chunk_piece] + f1[:, None] * d[self.chunk_piece]
 
@@ -365,13 +382,15 @@ class _Pieces:
         """(lateral, s) of points ``p`` (M, 2) to the nearest of their candidate pieces ``cand`` (M, k)."""
         r = p[:, None, :] - self.a[cand]
         u = self.u[cand]
-        t = np.clip(r[..., 0] * u[..., 0] + r[..., 1] * u[..., 1], 0.0, self.length[cand])
-        h = u[..., 0] * r[..., 1] - u[..., 1] * r[..., 0]
+        along = r[..., 0] * u[..., 0] + r[..., 1] * u[..., 1]
+        t = np.clip(along, 0.0, self.length[cand])
         dist = np.hypot(r[..., 0] - t * u[..., 0], r[..., 1] - t * u[..., 1])
         best = np.argmin(dist, axis=1)
         rows = np.arange(len(p))
-        j = cand[rows, best]
-        return np.copysign(dist[rows, best], h[rows, best]), self.s0[j] + t[rows, best] * self.s_per_m[j]
+        j, r, along, t, dist = cand[rows, best], r[rows, best], along[rows, best], t[rows, best], dist[rows, best]
+        side = np.where(along <= 0.0, self.side_start[j], np.where(along >= self.length[j], self.side_end[j], 0.0))
+        h = self.u[j, 0] * r[:, 1] - self.u[j, 1] * r[:, 0]
+        return np.where(side != 0.0, side * dist, np.copysign(dist, h)), self.s0[j] + t * self.s_per_m[j]
 
     def pairs(self, radius: float) -> tuple[np.ndarray, np.ndarray]:
         """Pieces (j, i), both orders, that are not neighbours and come within about ``radius``."""
@@ -385,15 +404,15 @@ class _Pieces:
         return np.concatenate([ij[:, 0], ij[:, 1]]), np.concatenate([ij[:, 1], ij[:, 0]])
 
     def crossings(self) -> list[tuple[float, float, float, float]]:
+        """(x, y, s_a, s_b) of every point where two pieces that are not neighbours cross or touch."""
         j, i = self.pairs(0.0)
         j, i = j[j < i], i[j < i]
         ql, qr = self.local(j, self.a[i]), self.local(j, self.b[i])
         hit, t = _crossing(ql, qr, self.length[j])
-        j, i, t, ql, qr = j[hit], i[hit], t[hit], ql[hit], qr[hit]
-        frac = ql[:, 1] / (ql[:, 1] - qr[:, 1])
+        j, i, t = j[hit], i[hit], t[hit]
         point = self.a[j] + t[:, None] * self.u[j]
         s_j = self.s0[j] + t * self.s_per_m[j]
-        s_i = self.s0[i] + frac * self.length[i] * self.s_per_m[i]
+        s_i = self.s0[i] + np.clip(self.local(i, point)[:, 0], 0.0, self.length[i]) * self.s_per_m[i]
         found = {}
         for (x, y), sa, sb in zip(point.tolist(), s_j.tolist(), s_i.tolist()):
             sa, sb = min(sa, sb), max(sa, sb)
@@ -410,7 +429,8 @@ def _simplify(xy: np.ndarray, hard: np.ndarray) -> np.ndarray:
         a, b = stack.pop()
         if b - a < 2:
             continue
-        d = _segment_distance(xy[a + 1:b], xy[a], xy[b])
+        p = xy[a + 1:b]
+        d = _point_segment(p, np.broadcast_to(xy[a], p.shape), np.broadcast_to(xy[b], p.shape))
         m = int(np.argmax(d))
         if d[m] > COLLINEAR_TOL_M:
             keep[a + 1 + m] = True
@@ -418,16 +438,26 @@ def _simplify(xy: np.ndarray, hard: np.ndarray) -> np.ndarray:
     return np.flatnonzero(keep)
 
 
+def _subdivide(xy: np.ndarray, s: np.ndarray, longest: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (and their s) with pieces longer than ``longest`` cut into equal parts."""
+    d = np.diff(xy, axis=0)
+    piece, frac, _ = _parts(np.hypot(d[:, 0], d[:, 1]), longest)
+    return (np.vstack([xy[piece] + frac[:, None] * d[piece], xy[-1:]]),
+            np.append(s[piece] + frac * np.diff(s)[piece], s[-1]))
+
+
+def _parts(length: np.ndarray, longest: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each piece cut into equal parts no longer than ``longest``: (piece, start fraction, end fraction) per part."""
+    count = np.maximum(1, np.ceil(length / longest)).astype(int)
+    piece = np.repeat(np.arange(len(count)), count)
+    k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    return piece, k / count[piece], (k + 1) / count[piece]
+
+
 def _unique_ints(a: np.ndarray) -> np.ndarray:
     """Sorted distinct values of an integer array."""
     a = np.sort(a)
     return a[np.r_[True, a[1:] != a[:-1]]] if len(a) else a
-
-
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    d = b - a
-    t = np.clip(((p - a) @ d) / max(float(d @ d), 1e-300), 0.0, 1.0)
-    return np.hypot(*(p - a - t[:, None] * d).T)
 
 
 def _crossing(q0: np.ndarray, q1: np.ndarray, length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -441,30 +471,133 @@ def _crossing(q0: np.ndarray, q1: np.ndarray, length: np.ndarray) -> tuple[np.nd
     return crosses | collinear, np.where(crosses, t, np.clip(q0[:, 0], 0.0, length))
 
 
-def _clearances(pc: _Pieces, cap: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per piece, how far to its left and right it is certainly the nearest piece (capped at ``cap``).
+def _clearances(pc: _Pieces, cap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """How far from each piece, left and right, and from each end vertex it is certainly the nearest.
 
-    A point at lateral h inside a piece's strip is nearer to another piece i only if i
-    enters the disc of radius |h| centred on it, which touches the piece's line. With
-    i in the piece's frame and the strip [0, L] folded into the parallelogram P = i ⊖
-    [0, L] × {0}, that happens first at h = min over P of (a² + b²) / 2b (the circle
-    through the origin tangent to the t axis), found in closed form on P's edges.
-    The two neighbours are left out: the bisector test of the cursor handles them.
+    Strips: a point at lateral h inside a piece's strip is nearer to another piece i
+    only if i enters the disc of radius |h| centred on it, which touches the piece's
+    line. The two neighbours are left out: the bisector test of the cursor handles
+    them. A lower bound first, in closed form: with i in the piece's frame and the
+    whole strip [0, L] folded into the parallelogram P = i ⊖ [0, L] × {0}, i enters
+    a disc first at h = min over P of (a² + b²) / 2b (the circle through the origin
+    tangent to the t axis), on one of P's edges. Where that bound is below the cap,
+    it is refined on the strip trimmed by the bisectors (:func:`_trimmed_clearance`).
+
+    Vertices: a point at distance d from a vertex v, in the wedge outside the turn
+    where v is the nearest point of its two pieces, has its disc of radius d inside the
+    discs of the two strips at v (radius d) and the sector of radius 2d of that wedge;
+    so d is safe up to the strips' clearances on that side and half the distance from
+    v to any other piece inside the wedge. All values are capped at ``cap``.
     """
-    left, right = np.full(len(pc), cap), np.full(len(pc), cap)
+    n = len(pc)
+    left, right = np.full(n, cap), np.full(n, cap)
+    cone = np.full(n, np.inf)  # per piece: distance from its end vertex to other pieces within its wedge
     j, i = pc.pairs(2.0 * cap)
-    if len(j) == 0:
-        return left, right
-    q0, q1 = pc.local(j, pc.a[i]), pc.local(j, pc.b[i])
-    touching, _ = _crossing(q0, q1, pc.length[j])
-    mirror = np.array([1.0, -1.0])
-    for out, sign in ((left, 1.0), (right, -1.0)):
-        w = _disc_clearance(q0 if sign > 0 else q0 * mirror, q1 if sign > 0 else q1 * mirror, pc.length[j])
-        np.minimum.at(out, j, np.where(touching, 0.0, w))
-    return left, right
+    if len(j):
+        q0, q1 = pc.local(j, pc.a[i]), pc.local(j, pc.b[i])
+        touching, _ = _crossing(q0, q1, pc.length[j])
+        mirror = np.array([1.0, -1.0])
+        for out, sign in ((left, 1.0), (right, -1.0)):
+            qa, qb = (q0, q1) if sign > 0 else (q0 * mirror, q1 * mirror)
+            w = _disc_clearance(qa, qb, pc.length[j])
+            tan0, tan1 = sign * pc.tan_start[j], sign * pc.tan_end[j]
+            near = (w < cap) & ~touching & ((tan0 > 0.0) | (tan1 > 0.0))  # only a bisector can trim the strip
+            w[near] = _trimmed_clearance(qa[near], qb[near], pc.length[j][near], tan0[near], tan1[near], cap)
+            np.minimum.at(out, j, np.where(touching, 0.0, w))
+        for v in (np.where(pc.next[j] >= 0, j, -1), pc.prev[j]):  # the vertices at j's end and at j's start
+            ok = v >= 0
+            np.minimum.at(cone, v[ok], _cone_distance(pc, v[ok], i[ok]))
+    return left, right, _vertex_clearances(pc, left, right, cone, cap)
+
+
+def _trimmed_clearance(q0: np.ndarray, q1: np.ndarray, length: np.ndarray, tan0: np.ndarray, tan1: np.ndarray,
+                       cap: float) -> np.ndarray:
+    """Lowest h at which segments q0→q1 enter a disc B((t, h), h) centred in the trimmed strip.
+
+    The strip is {0 ≤ t ≤ L, h·tan0 ≤ t ≤ L − h·tan1} on the side h > 0. φ(h) = distance
+    from the segment to the strip's slice at height h, minus h, is convex (a partial
+    minimum of a convex function over a convex set) with φ(0) ≥ 0: golden-section
+    search finds its minimum, bisection its first root (the bound returned errs low).
+    """
+    t0, t1 = np.maximum(tan0, 0.0), np.maximum(tan1, 0.0)
+    with np.errstate(divide="ignore"):
+        top = np.minimum(cap, length / (t0 + t1))
+
+    def phi(h):
+        zero = np.zeros_like(h)
+        return _segments_distance(np.column_stack([h * t0, h]), np.column_stack([length - h * t1, h + zero]),
+                                  q0, q1) - h
+
+    lo, hi = np.zeros_like(top), top.copy()
+    for _ in range(32):  # golden section on a convex function: 0.618^32 ≈ 2e-7 of the range
+        m1, m2 = hi - 0.618034 * (hi - lo), lo + 0.618034 * (hi - lo)
+        left = phi(m1) < phi(m2)
+        lo, hi = np.where(left, lo, m1), np.where(left, m2, hi)
+    enters = phi(hi) < 0.0
+    a, b = np.zeros_like(top), hi
+    for _ in range(32):  # the first root: φ ≥ 0 on [0, a], φ(b) < 0
+        mid = (a + b) / 2.0
+        inside = phi(mid) < 0.0
+        a, b = np.where(inside, a, mid), np.where(inside, mid, b)
+    return np.where(enters, a, cap)
+
+
+def _segments_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Distance between segments p0→p1 and q0→q1 (row-wise)."""
+    crossing = (_cross(p1 - p0, q0 - p0) * _cross(p1 - p0, q1 - p0) < 0.0) & \
+        (_cross(q1 - q0, p0 - q0) * _cross(q1 - q0, p1 - q0) < 0.0)
+    ends = np.minimum.reduce([_point_segment(p0, q0, q1), _point_segment(p1, q0, q1),
+                              _point_segment(q0, p0, p1), _point_segment(q1, p0, p1)])
+    return np.where(crossing, 0.0, ends)
+
+
+def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points p to segments a→b (row-wise)."""
+    d, r = b - a, p - a
+    t = np.clip(_dot(r, d) / np.maximum(_dot(d, d), 1e-300), 0.0, 1.0)
+    return np.hypot(r[:, 0] - t * d[:, 0], r[:, 1] - t * d[:, 1])
+
+
+def _dot(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    return p[:, 0] * q[:, 0] + p[:, 1] * q[:, 1]
+
+
+def _cross(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    return p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]
+
+
+def _vertex_clearances(pc: _Pieces, left: np.ndarray, right: np.ndarray, cone: np.ndarray, cap: float) -> np.ndarray:
+    """Clearance of the outer wedge at each piece's end vertex (0 where there is none)."""
+    k = np.maximum(pc.next, 0)
+    outer_left = pc.end_turn < 0.0  # a right turn has its wedge on the left
+    sigma = np.where(outer_left, 1.0, -1.0)
+    strips = np.where(outer_left, np.minimum(left, left[k]), np.minimum(right, right[k]))
+    with np.errstate(divide="ignore", invalid="ignore"):  # the strip discs at v must pass the far bisectors
+        before = np.where(sigma * pc.tan_start > 0.0, pc.length / (sigma * pc.tan_start), np.inf)
+        after = np.where(sigma * pc.tan_end[k] > 0.0, pc.length[k] / (sigma * pc.tan_end[k]), np.inf)
+    clear = np.minimum.reduce([strips, before, after, cone / 2.0, np.full(len(k), cap)])
+    return np.where((pc.next >= 0) & (pc.end_turn != 0.0), clear, 0.0)
+
+
+def _cone_distance(pc: _Pieces, v: np.ndarray, i: np.ndarray) -> np.ndarray:
+    """Distance from the end vertex of pieces ``v`` to the part of pieces ``i`` inside its outer wedge."""
+    k = pc.next[v]
+    apex, u1, u2 = pc.b[v], pc.u[v], pc.u[k]
+    r0, d = pc.a[i] - apex, pc.b[i] - pc.a[i]
+    lo, hi = np.zeros(len(v)), np.ones(len(v))
+    empty = np.zeros(len(v), dtype=bool)
+    for alpha, gamma in ((_dot(r0, u1), _dot(d, u1)), (-_dot(r0, u2), -_dot(d, u2))):  # alpha + u·gamma >= 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bound = -alpha / gamma
+        lo = np.where(gamma > 0.0, np.maximum(lo, bound), lo)
+        hi = np.where(gamma < 0.0, np.minimum(hi, bound), hi)
+        empty |= (gamma == 0.0) & (alpha < 0.0)
+    u = np.clip(-_dot(r0, d) / np.maximum(_dot(d, d), 1e-300), lo, hi)
+    return np.where(empty | (lo > hi), np.inf, np.hypot(r0[:, 0] + u * d[:, 0], r0[:, 1] + u * d[:, 1]))
 
 
 def _disc_clearance(q0: np.ndarray, q1: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """min of (a² + b²) / 2b, b > 0, over the parallelogram (q0→q1) ⊖ [0, L] × {0}: see :func:`_clearances`."""
     shift = np.column_stack([length, np.zeros_like(length)])
     corners = [q0, q1, q1 - shift, q0 - shift]
     return np.minimum.reduce([_edge_clearance(corners[k], corners[(k + 1) % 4]) for k in range(4)])
@@ -506,13 +639,16 @@ class _Index:
 
     def __init__(self, pc: _Pieces, reach: float) -> None:
         self.reach = reach
-        left, right = _clearances(pc, reach)
+        left, right, vertex = _clearances(pc, reach)
         cols = (pc.a[:, 0], pc.a[:, 1], pc.u[:, 0], pc.u[:, 1], pc.length, pc.tan_start, pc.tan_end, left, right,
                 pc.s0, pc.s_per_m)
         self.records = [r + (j,) for j, r in enumerate(zip(*(c.tolist() for c in cols)))]
-        n = len(self.records)
-        self.next = [j + 1 for j in range(n - 1)] + [0 if pc.closed else -1]
-        self.prev = [n - 1 if pc.closed else -1] + [j for j in range(n - 1)]
+        k = np.maximum(pc.next, 0)
+        cols = (pc.b[:, 0], pc.b[:, 1], pc.u[:, 0], pc.u[:, 1], pc.u[k, 0], pc.u[k, 1], vertex, pc.s0[k],
+                pc.side_end)
+        self.vertices = [r if nxt >= 0 else None for r, nxt in zip(zip(*(c.tolist() for c in cols)), pc.next)]
+        self.side_start, self.side_end = pc.side_start.tolist(), pc.side_end.tolist()
+        self.next, self.prev = pc.next.tolist(), pc.prev.tolist()
         self.closed = pc.closed
         lo = np.minimum(pc.a.min(axis=0), pc.b.min(axis=0)) - reach - 3.0 * CELL_M
         hi = np.maximum(pc.a.max(axis=0), pc.b.max(axis=0)) + reach + 3.0 * CELL_M
@@ -556,17 +692,40 @@ class _Index:
             grid[k] = shared[ids]
         return grid
 
-    def locate(self, x: float, y: float, hint: tuple, t: float) -> tuple[float, float, tuple]:
-        """(lateral, s, piece) when ``hint`` failed the fast test: its neighbour, else the grid."""
-        j = self.next[hint[11]] if t > 0.5 * hint[4] else self.prev[hint[11]]
-        if j >= 0:
-            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, _ = piece = self.records[j]
+    def locate(self, x: float, y: float, piece: tuple, t: float) -> tuple[float, float, tuple]:
+        """(lateral, s, piece) when ``piece`` failed the fast test: walk to the vertex or piece next to it.
+
+        Up to :data:`_WALK` steps forward or backward along the course, each testing the
+        vertex passed (its outer wedge, within its clearance) and then the next piece;
+        the grid's candidates (:meth:`exact`) when that finds nothing.
+        """
+        for _ in range(_WALK):
+            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j = piece
+            h = ux * (y - ay) - uy * (x - ax)
+            if h * ta <= t <= length - h * tb and 0.0 <= t <= length:
+                break  # in the strip but beyond its clearance: walking will not help
+            if t > 0.5 * length:
+                k, v = self.next[j], self.vertices[j]
+            else:
+                k = self.prev[j]
+                v = self.vertices[k] if k >= 0 else None
+            if v is None:
+                break
+            vx, vy, u1x, u1y, u2x, u2y, clear, sv, side = v
+            dx, dy = x - vx, y - vy
+            if dx * u1x + dy * u1y >= 0.0 >= dx * u2x + dy * u2y:  # in the vertex's wedge
+                d = math.hypot(dx, dy)
+                if d > clear:
+                    break
+                return side * d, sv, piece
+            piece = self.records[k]
+            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j = piece
             dx, dy = x - ax, y - ay
             t = ux * dx + uy * dy
             h = ux * dy - uy * dx
             if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
                 return h, s0 + t * sk, piece
-        return self.exact(x, y, hint)
+        return self.exact(x, y, piece)
 
     def exact(self, x: float, y: float, hint: tuple) -> tuple[float, float, tuple]:
         """(lateral, s, piece) of the nearest of the cell's candidates; (inf, nan, hint) beyond reach."""
@@ -577,10 +736,24 @@ class _Index:
             return math.inf, math.nan, hint
         best, lateral, s, found = math.inf, math.inf, math.nan, hint
         for piece in cands:
-            d, h, t = _distance(piece, x, y)
+            d, lat, ps = self.measure(piece, x, y)
             if d < best:
-                best, lateral, s, found = d, math.copysign(d, h), piece[9] + t * piece[10], piece
+                best, lateral, s, found = d, lat, ps, piece
         return (lateral, s, found) if best <= self.reach else (math.inf, math.nan, found)
+
+    def measure(self, piece: tuple, x: float, y: float) -> tuple[float, float, float]:
+        """(distance, lateral, s) from (x, y) to a piece; at an end vertex the side is outside its turn."""
+        ax, ay, ux, uy, length, _, _, _, _, s0, sk, j = piece
+        dx, dy = x - ax, y - ay
+        t = ux * dx + uy * dy
+        h = ux * dy - uy * dx
+        if t <= 0.0:
+            d, t, side = math.hypot(dx, dy), 0.0, self.side_start[j]
+        elif t >= length:
+            d, t, side = math.hypot(dx - ux * length, dy - uy * length), length, self.side_end[j]
+        else:
+            d, side = abs(h), 0.0
+        return d, side * d if side else math.copysign(d, h), s0 + t * sk
 
     def pieces(self, x: float, y: float, reach: float) -> list[tuple[float, float]]:
         near: dict[int, tuple[float, float, float]] = {}
@@ -588,8 +761,7 @@ class _Index:
             for iy in range(int((y - reach - self.oy) / CELL_M), int((y + reach - self.oy) / CELL_M) + 1):
                 for piece in self.grid.get(ix * _KEY + iy, ()):
                     if piece[11] not in near:
-                        d, h, t = _distance(piece, x, y)
-                        near[piece[11]] = (d, math.copysign(d, h), piece[9] + t * piece[10])
+                        near[piece[11]] = self.measure(piece, x, y)
         runs = self._runs(sorted(j for j, v in near.items() if v[0] <= reach))
         best = [min((near[j] for j in run), key=lambda v: v[0]) for run in runs]
         return [(lat, s) for _, lat, s in sorted(best)]
@@ -607,30 +779,19 @@ class _Index:
         return runs
 
 
-def _distance(piece: tuple, x: float, y: float) -> tuple[float, float, float]:
-    """(distance, signed lateral in the piece frame, t of the nearest point) from (x, y) to a piece."""
-    ax, ay, ux, uy, length = piece[0], piece[1], piece[2], piece[3], piece[4]
-    dx, dy = x - ax, y - ay
-    t = ux * dx + uy * dy
-    h = ux * dy - uy * dx
-    if t <= 0.0:
-        return math.hypot(dx, dy), h, 0.0
-    if t >= length:
-        return math.hypot(dx - ux * length, dy - uy * length), h, length
-    return abs(h), h, t
-
-
 class TrackCursor:
     """Fast nearest-line queries for one robot, in pure Python floats.
 
     Each query first tries the piece of the previous query (the *hint*): a point is
     taken as nearest to that piece without looking further when it lies in the
     piece's strip, on the piece's side of the angle bisectors at both end vertices,
-    and within the piece's clearance (see :func:`_clearances`). Otherwise the
-    neighbouring piece is tried, then the grid cell's candidate list. Results are
-    exact either way (the true distance to the polyline). ``nearest_many`` walks its
-    points in order, each starting from the piece of the one before, and keeps its own
-    hint (the piece of its first point) apart from ``nearest``'s.
+    and within the piece's clearance (see :func:`_clearances`). Otherwise the cursor
+    walks along the course (:meth:`_Index.locate`: the vertex passed, whose round join
+    holds the points outside its turn, then the next piece), and last asks the grid
+    cell's candidates. Results are exact either way: the true distance to the
+    polyline. ``nearest_many`` takes its points in order, each starting from the piece
+    of the one before, and keeps its own hint (the piece of its first point) apart
+    from ``nearest``'s, so a bar query and a bar-centre query do not disturb each other.
     """
 
     __slots__ = ("_index", "_hint", "_hint_many", "reach_m")

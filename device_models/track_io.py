@@ -30,6 +30,7 @@ X_COLUMNS = ("x_mm", "line_x_mm")
 Y_COLUMNS = ("y_mm", "line_y_mm")
 S_COLUMNS = ("distance_mm", "s_mm")
 DUPLICATE_MM = 1e-3  # consecutive points closer than this are one point
+Line = tuple[int, str]  # (line number, text)
 
 
 @dataclass(frozen=True)
@@ -69,12 +70,12 @@ def _read_text(path: Path) -> str:
         raise HilError(f"{path}: cannot read the track file: {err.strerror}") from None
 
 
-def _split_lines(text: str, path: Path) -> tuple[dict[str, str], dict[str, int], tuple[int, str], list[tuple[int, str]]]:
+def _split_lines(text: str, path: Path) -> tuple[dict[str, str], dict[str, int], Line, list[Line]]:
     """Metadata comments (and their line numbers), the header row and the data rows."""
     meta: dict[str, str] = {}
     meta_lines: dict[str, int] = {}
-    header: tuple[int, str] | None = None
-    rows: list[tuple[int, str]] = []
+    header: Line | None = None
+    rows: list[Line] = []
     for number, line in enumerate(text.splitlines(), start=1):
         stripped = line.strip()
         if not stripped:
@@ -109,7 +110,7 @@ def _columns(names: list[str], path: Path, line: int) -> list[int]:
     return columns
 
 
-def _parse_rows(rows: list[tuple[int, str]], delimiter: str, names: list[str], columns: list[int],
+def _parse_rows(rows: list[Line], delimiter: str, names: list[str], columns: list[int],
                 path: Path) -> np.ndarray:
     """The wanted columns of every row as floats, shape (rows, len(columns))."""
     out = np.empty((len(rows), len(columns)))

@@ -12,7 +12,7 @@ and offset spread) at construction, then standard normals in blocks of
 from __future__ import annotations
 
 import math
-from math import floor
+from math import cos, floor, sin
 
 import numpy as np
 
@@ -40,7 +40,7 @@ class Truth:
 
     def __init__(self, n_sensors: int) -> None:
         self.t_s = 0.0
-        self.x = self.y = self.theta = 0.0      # axle midpoint (m), heading (rad, CCW from +x)
+        self.x = self.y = self.theta = 0.0      # axle midpoint (m), heading (rad, CCW from +x, not wrapped)
         self.v = self.omega = 0.0               # forward speed (m/s), yaw rate (rad/s)
         self.slip_lateral = 0.0                 # sideways speed v_y (m/s, + = left)
         self.sliding = False                    # lateral friction saturated this period
@@ -78,22 +78,18 @@ class World:
         self._noise = _NoiseBlocks(rng, self.bar, self.imu, scenario.noise.adc_noise_counts)
         self._xs, self._ys = [0.0] * n, [0.0] * n
         self._vbat_gain = ADC_MAX / (plant.battery.adc_divider * ADC_VREF_V)
-        lag = scenario.faults.actuation_latency_steps
-        self._pending = [[0, 0, False] for _ in range(lag + 1)] if lag else None  # ring of delayed commands
-        self._slot = 0
         self._steps = 0
         self._background = False
         self.frame = SensorFrame(n)
         self.truth = Truth(n)
-        self.reset(*track.start_pose())
+        x, y, theta = track.start_pose()  # the bar centre on the track's first point
+        self.reset(x - self.offset_m * math.cos(theta), y - self.offset_m * math.sin(theta), theta)
 
     # ------------------------------------------------------------------ contract
     def reset(self, x: float, y: float, theta: float) -> None:
-        """Place the robot at rest at a pose. The clock, counters, angles and gear play run on
-        (the MCU is not rebooted when the robot is carried); pending commands are dropped."""
+        """Place the robot (wheel-axis midpoint, heading) at rest. The clock, counters, angles
+        and gear play run on: the MCU is not rebooted when the robot is carried."""
         self.chassis.place(x, y, theta)
-        for cmd in self._pending or ():
-            cmd[0], cmd[1], cmd[2] = 0, 0, False
         for m in (self.motor_left, self.motor_right):
             m.current_a = m.supply_current_a = 0.0
         self.battery.update(0.0)
@@ -120,14 +116,12 @@ class World:
         nb.step = j + 1
         fpre, ipre = nb.fpre, nb.ipre
         fk, ik = j * nb.float_width, j * nb.int_width
-        c, s = math.cos(ch.theta), math.sin(ch.theta)
+        c, s = cos(ch.theta), sin(ch.theta)
         xb, yb = ch.x + self.offset_m * c, ch.y + self.offset_m * s
         xs, ys = self._xs, self._ys
-        i = 0
-        for off in bar.lateral_offsets_m:
+        for i, off in enumerate(bar.lateral_offsets_m):
             xs[i] = xb - off * s
             ys[i] = yb + off * c
-            i += 1
         lateral = truth.sensor_lateral_m
         cursor = self._cursor
         cursor.nearest_many(xs, ys, lateral, truth.sensor_s_m)
@@ -145,16 +139,10 @@ class World:
         return frame
 
     def actuate(self, cmd: ActuatorFrame) -> None:
-        """Apply a command (after ``faults.actuation_latency_steps`` periods) for one control period."""
-        pending = self._pending
-        if pending is None:
-            duty_l, duty_r, brake = cmd.duty_left, cmd.duty_right, cmd.brake
-        else:
-            slot = self._slot
-            new = pending[slot]
-            new[0], new[1], new[2] = cmd.duty_left, cmd.duty_right, cmd.brake
-            self._slot = slot = (slot + 1) % len(pending)
-            duty_l, duty_r, brake = pending[slot]  # the command from ``latency`` periods ago
+        """Apply a command for one control period (duties clamped to ±DUTY_MAX).
+
+        ``faults.actuation_latency_steps`` is applied by the runner, not here."""
+        duty_l, duty_r, brake = cmd.duty_left, cmd.duty_right, cmd.brake
         duty_l = DUTY_MAX if duty_l > DUTY_MAX else (-DUTY_MAX if duty_l < -DUTY_MAX else duty_l)
         duty_r = DUTY_MAX if duty_r > DUTY_MAX else (-DUTY_MAX if duty_r < -DUTY_MAX else duty_r)
         ch, ml, mr, bat = self.chassis, self.motor_left, self.motor_right, self.battery
@@ -183,7 +171,6 @@ class World:
         t.slip_left, t.slip_right = ch.slip_left, ch.slip_right
         t.current_left_a, t.current_right_a = self.motor_left.current_a, self.motor_right.current_a
         t.vbat_v = self.battery.voltage_v
-
 
 
 class _NoiseBlocks:

@@ -13,7 +13,7 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Literal
 
-from device_models.frames import ADC_MAX, DUTY_MAX, GYRO_DPS_PER_DIGIT, VBAT_ADC_MAX
+from device_models.frames import ADC_MAX, ADC_VREF_V, DUTY_MAX, GYRO_DPS_PER_DIGIT, VBAT_ADC_MAX
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,7 +38,7 @@ class FirmwareConfig:
 
     # --- electrical
     vbat_adc_max: int = VBAT_ADC_MAX
-    adc_ref_v: float = 3.3
+    adc_ref_v: float = ADC_VREF_V           # V_bat = vbat_adc / vbat_adc_max · adc_ref_v · vbat_divider
     vbat_divider: float = 3.0
     vbat_nominal_v: float = 7.4             # used while the measured voltage is implausible
     vbat_min_v: float = 3.0
@@ -49,6 +49,7 @@ class FirmwareConfig:
     line_kp: float = 7.5                    # (m/s)/m
     line_ki: float = 0.0                    # (m/s)/(m·s)
     line_kd: float = 0.1                    # (m/s)/(m/s)
+    line_d_filter_s: float = 0.01           # low-pass time constant of the derivative
     line_i_limit_mps: float = 0.3           # clamp of the integral term
     line_u_limit_mps: float = 1.0           # clamp of the PID output (differential speed)
     tuned_offset_m: float = 0.200           # l_n of eq. 2.20
@@ -71,7 +72,7 @@ class FirmwareConfig:
 
     # --- fast lap (4.1, 4.2)
     corner_accel_mps2: float = 5.0          # a_d,max of eq. 4.1
-    max_accel_mps2: float = 4.0             # a_w,max of eq. 4.2
+    max_accel_mps2: float = 2.5             # a_w,max of eq. 4.2 (the drive reaches ~3 m/s²)
     top_speed_mps: float = 2.5
     curvature_window_m: float = 0.050       # moving-mean window over K_r(s)
     profile: Literal["global", "per_corner"] = "global"

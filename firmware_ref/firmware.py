@@ -3,7 +3,8 @@
 One step, in the thesis's order (3.2): line position (2.1–2.4) → wheel speeds
 (2.14) → odometry (3.6–3.8) → line point (3.9) → curvature form and storage
 (3.2–3.7, mapping lap) or self-localisation on the profile (fast lap) → line PID
-(2.16/2.20) → wheel-speed targets → wheel PI (2.15) → duty = V / V_bat · 10000.
+(2.16/2.20) → wheel-speed targets → wheel PI (2.15) → voltages clamped to the
+measured V_bat keeping the turn first → duty = V / V_bat · 10000.
 """
 
 from __future__ import annotations
@@ -11,17 +12,17 @@ from __future__ import annotations
 import math
 from importlib import metadata
 
+import numpy as np
+
 from device_models.frames import ActuatorFrame, SensorFrame
 from firmware_ref.config import FirmwareConfig
-from firmware_ref.controllers import PI, LinePID, scheduled_kp
+from firmware_ref.controllers import LinePID, WheelPair, scheduled_kp
 from firmware_ref.interface import MODES, Firmware, MapDump, Telemetry
 from firmware_ref.line_position import LineSensor
 from firmware_ref.mapping import LineCurvature, MapStore, map_capacity, path_curvature
 from firmware_ref.odometry import Odometry, line_point
 from firmware_ref.profile import Profile, plan_profile
 from firmware_ref.wheel_speed import WheelSpeed
-
-import numpy as np
 
 try:
     PACKAGE_VERSION = metadata.version("lf-hil")
@@ -59,15 +60,20 @@ class ReferenceFirmware(Firmware):
         self._mpc = c.metres_per_count
         self._odo = Odometry(c.wheel_base_m, midpoint=c.odometry == "midpoint")
         kp = scheduled_kp(c.line_kp, c.tuned_offset_m, c.offset_m, c.offset_scheduling)
-        self._pid = LinePID(kp, c.line_ki, c.line_kd, dt, c.line_i_limit_mps, c.line_u_limit_mps)
-        self._pi_l = PI(c.wheel_kp, c.wheel_ki, dt)
-        self._pi_r = PI(c.wheel_kp, c.wheel_ki, dt)
+        self._pid = LinePID(kp, c.line_ki, c.line_kd, dt, c.line_i_limit_mps, c.line_u_limit_mps,
+                            c.line_d_filter_s)
+        self._wheels = WheelPair(c.wheel_kp, c.wheel_ki, dt)
         self._map = MapStore(map_capacity(c.map_budget_bytes))
         self._curv = LineCurvature()
         self._profile: Profile | None = None
         self._prof_s: list[float] = []
         self._prof_v: list[float] = []
+        self._s_end = self._s_stop = 0.0
         self._vbat_scale = c.adc_ref_v / c.vbat_adc_max * c.vbat_divider
+        self._vbat_min, self._vbat_nominal = c.vbat_min_v, c.vbat_nominal_v
+        self._offset, self._v_map, self._duty_max = c.offset_m, c.mapping_speed_mps, c.duty_max
+        self._spacing, self._angle_step = c.map_spacing_m, c.map_angle_step_rad
+        self._lost_stop, self._gyro_on = c.lost_stop_s, c.gyro_heading
         self._gyro_rad_per_digit_step = c.gyro_dps_per_digit * math.pi / 180.0 * dt
         self._gyro_bias = 0.0
         self._gyro_sum, self._gyro_n = 0, 0
@@ -93,7 +99,10 @@ class ReferenceFirmware(Firmware):
 
     def export_map(self) -> MapDump:
         m, n = self._map, self._map.n
-        f = lambda a: np.array(a[:n], dtype=float)  # noqa: E731
+
+        def f(column) -> np.ndarray:
+            return np.array(column[:n], dtype=float)
+
         prof = self._profile
         return MapDump(
             t_s=np.array(m.t_us[:n], dtype=float) * 1e-6,
@@ -113,8 +122,7 @@ class ReferenceFirmware(Firmware):
         self._started = False
         self._odo.reset()
         self._pid.reset()
-        self._pi_l.reset()
-        self._pi_r.reset()
+        self._wheels.reset()
         self._v_base = 0.0
         self._lost_s = 0.0
         self._stop = ""
@@ -142,42 +150,44 @@ class ReferenceFirmware(Firmware):
 
     # ------------------------------------------------------------------ the control tick
     def step(self, frame: SensorFrame) -> ActuatorFrame:
-        tel, cmd, mode = self.telemetry, self._cmd, self._mode
-        line = self._line
-        h = line.update(frame.adc)
+        tel, cmd, mode, line = self.telemetry, self._cmd, self._mode, self._line
+        h = line.update(frame.adc)                                   # 2.1–2.4
         found = line.found
-        measured = found and not line.crossing          # a normal reading: h is a measurement
+        measured = found and not line.crossing                       # a normal reading: h is measured
         wl, wr = self._wl, self._wr
         if not self._started:
             wl.rebase(frame.enc_left)
             wr.rebase(frame.enc_right)
             self._t0_us = frame.t_us
-        dl = wl.push(frame.enc_left)
+        dl = wl.push(frame.enc_left)                                 # 2.14
         dr = wr.push(frame.enc_right)
         v_l, v_r = wl.v, wr.v
         vbat = frame.vbat_adc * self._vbat_scale
-        if vbat < self.config.vbat_min_v:
-            vbat = self.config.vbat_nominal_v
+        if vbat < self._vbat_min:
+            vbat = self._vbat_nominal
+        odo = self._odo
 
         driving = mode == "mapping" or mode == "fast"
         if driving:
-            odo = self._odo
-            dtheta = ((frame.gyro[2] - self._gyro_bias) * self._gyro_rad_per_digit_step
-                      if self.config.gyro_heading else None)
             mpc = self._mpc
-            odo.update(dl * mpc, dr * mpc, dtheta)
+            odo.update(dl * mpc, dr * mpc,                           # 3.6–3.8
+                       (frame.gyro[2] - self._gyro_bias) * self._gyro_rad_per_digit_step if self._gyro_on else None)
             if measured:
-                self._xl, self._yl = line_point(odo.x, odo.y, odo.cos_t, odo.sin_t, self.config.offset_m, h)
+                self._xl, self._yl = line_point(odo.x, odo.y, odo.cos_t, odo.sin_t, self._offset, h)   # 3.9
             if mode == "mapping":
-                self._record(frame.t_us, measured)
-                v_goal = self.config.mapping_speed_mps
+                self._seg_T += odo.T
+                self._seg_R += odo.R
+                if (not self._started or odo.s - self._last_s >= self._spacing
+                        or abs(odo.theta - self._last_theta) >= self._angle_step):
+                    self._store(frame.t_us, measured)
+                v_goal = self._v_map
             else:
                 v_goal = self._fast_speed(odo.s) if self._prof_s else 0.0
             if found:
                 self._lost_s = 0.0
             else:
                 self._lost_s += self._dt
-                if self._lost_s > self.config.lost_stop_s and not self._stop:
+                if self._lost_s > self._lost_stop and not self._stop:
                     self._stop = "line_lost"
         elif mode == "calibrate":
             line.calibrate(frame.adc)
@@ -189,17 +199,16 @@ class ReferenceFirmware(Firmware):
         if driving and not self._stop:
             if line.turn:
                 v_goal = 0.0                                         # right angle / line lost: brake, pivot
-            dv = v_goal - self._v_base                               # base speed ramp, 4.2
-            dv_max = self._dv_max
-            self._v_base = v_base = self._v_base + (dv_max if dv > dv_max else (-dv_max if dv < -dv_max else dv))
-            u = self._pid.step(h, measured)
-            half = 0.5 * u
-            vt_l, vt_r = v_base - half, v_base + half
-            volt_l = self._pi_l.step(vt_l - v_l, vbat)
-            volt_r = self._pi_r.step(vt_r - v_r, vbat)
-            k = self.config.duty_max / vbat
+            v_base = self._v_base
+            dv, dv_max = v_goal - v_base, self._dv_max               # base speed ramp, 4.2
+            v_base += dv_max if dv > dv_max else (-dv_max if dv < -dv_max else dv)
+            self._v_base = v_base
+            u = self._pid.step(h, measured)                          # 2.16 / 2.20
+            vt_l, vt_r = v_base - 0.5 * u, v_base + 0.5 * u
+            volt_l, volt_r = self._wheels.volts(vt_l - v_l, vt_r - v_r, vbat)   # 2.15
+            k = self._duty_max / vbat
             cmd.duty_left, cmd.duty_right, cmd.brake = round(volt_l * k), round(volt_r * k), False
-            if self._stop == "" and mode == "fast" and v_base == 0.0 and v_goal == 0.0:
+            if v_base == 0.0 and mode == "fast" and odo.s >= self._s_stop:
                 self._stop = "map_end"
         else:
             u = vt_l = vt_r = 0.0
@@ -208,7 +217,6 @@ class ReferenceFirmware(Firmware):
             cmd.duty_left = cmd.duty_right = 0
             cmd.brake = mode != "idle"
 
-        odo = self._odo
         tel.mode, tel.stop_reason = mode, self._stop
         tel.t_s = ((frame.t_us - self._t0_us) & U32) * 1e-6
         tel.h_m, tel.line_found, tel.crossing = h, found, line.crossing
@@ -221,15 +229,10 @@ class ReferenceFirmware(Firmware):
         return cmd
 
     # ------------------------------------------------------------------ laps
-    def _record(self, t_us: int, measured: bool) -> None:
-        """Mapping lap: a map sample at the start and then every spacing of travel or turn."""
+    def _store(self, t_us: int, measured: bool) -> None:
+        """Mapping lap: one map sample — at the start, then after every spacing of travel or turn."""
         odo = self._odo
-        self._seg_T += odo.T
-        self._seg_R += odo.R
         if self._started:
-            if (odo.s - self._last_s < self.config.map_spacing_m
-                    and abs(odo.theta - self._last_theta) < self.config.map_angle_step_rad):
-                return
             k_r = path_curvature(self._seg_T, self._seg_R)                   # 3.7
             k_l = self._curv.add(self._xl, self._yl)                         # 3.2–3.5
         else:

@@ -45,9 +45,6 @@ class Telemetry:
         self.v_target_left_mps = self.v_target_right_mps = 0.0
         self.v_est_left_mps = self.v_est_right_mps = self.vbat_v = 0.0
 
-    def as_dict(self) -> dict:
-        return {name: getattr(self, name) for name in self.__slots__}
-
 
 def _empty() -> np.ndarray:
     return np.zeros(0)

@@ -20,7 +20,8 @@ the line is to the robot's left. What the thesis leaves open (docs/firmware.md):
   line; otherwise ``h`` keeps the last normal value (a gap seen near the centre:
   straight on). ``turn`` is cleared by the next normal reading and by a crossing.
 * two separate lines (an oblique crossing, a side mark): the run of line sensors
-  whose minimum is nearest to the previous position is followed.
+  whose minimum is nearest to the previous position is followed (and judged wide
+  or not on its own).
 * edge sensors: the thesis restricts ``k`` to 2..n−1; when the minimum is on an
   edge sensor the vertex of 2.4 is taken with a virtual background neighbour
   (p = 1) outside the bar, which keeps ``h`` continuous out to ±(n/2)·d.
@@ -30,7 +31,9 @@ from __future__ import annotations
 
 
 def parabola_vertex(p_prev: float, p_k: float, p_next: float, k: int, n: int, pitch: float) -> float:
-    """Eq. 2.4 with 0-based ``k``: vertex of the parabola through sensors k−1, k, k+1 (m)."""
+    """Eq. 2.4, ``h = d·½(p_{k−1} − p_{k+1})/(p_{k−1} − 2p_k + p_{k+1}) + d(k − ½(n+1))``,
+    written with the 0-based ``k`` (thesis k − 1): the vertex of the parabola through
+    sensors k−1, k, k+1, in metres from the bar centre."""
     den = p_prev - 2.0 * p_k + p_next
     frac = 0.5 * (p_prev - p_next) / den if den > 1e-12 else 0.0
     return pitch * frac + pitch * (k - 0.5 * (n - 1))
@@ -39,7 +42,7 @@ def parabola_vertex(p_prev: float, p_k: float, p_next: float, k: int, n: int, pi
 class LineSensor:
     """Normalisation (2.1–2.3) and the line position (2.4) with the open cases handled."""
 
-    __slots__ = ("n", "pitch", "invert", "u_max", "threshold", "max_line", "lam", "p",
+    __slots__ = ("n", "pitch", "invert", "u_max", "threshold", "max_line", "lam", "_cl", "p",
                  "h", "h_line", "found", "crossing", "turn", "h_edge", "_cal_sum", "_cal_n")
 
     def __init__(self, n: int, pitch_m: float, line_color: str, u_max: int,
@@ -47,12 +50,17 @@ class LineSensor:
         self.n, self.pitch, self.u_max = n, pitch_m, u_max
         self.invert = line_color == "black"
         self.threshold, self.max_line = threshold, max_line_sensors
-        self.lam = [1.0 / u_max] * n   # uncalibrated: p = w / u_max
+        self._set_gains([1.0 / u_max] * n)   # uncalibrated: p = w / u_max
         self.p = [0.0] * n
         self.h_edge = 0.5 * n * pitch_m
         self.h = self.h_line = 0.0
         self.found, self.crossing, self.turn = False, False, 0
         self._cal_sum, self._cal_n = [0] * n, 0
+
+    def _set_gains(self, lam: list[float]) -> None:
+        self.lam = lam
+        c = self.u_max if self.invert else 0.0    # p_i = λ_i (u_max − u_i) = c_i − λ_i u_i, or λ_i u_i
+        self._cl = [(c * g, g if self.invert else -g) for g in lam]
 
     # ------------------------------------------------------------------ calibration (2.3)
     def start_calibration(self) -> None:
@@ -64,19 +72,15 @@ class LineSensor:
         for i, u in enumerate(adc):
             s[i] += (u_max - u) if self.invert else u
         self._cal_n += 1
-        self.lam = [self._cal_n / w if w > 0 else 1.0 for w in s]
+        self._set_gains([self._cal_n / w if w > 0 else 1.0 for w in s])
 
     # ------------------------------------------------------------------ one reading
     def update(self, adc: list[int]) -> float:
-        """Refresh ``p`` (2.1, 2.2), ``h`` (2.4), ``found`` and ``crossing`` from one reading."""
-        lam, p, thr, u_max = self.lam, self.p, self.threshold, self.u_max
-        if self.invert:
-            for i, u in enumerate(adc):
-                p[i] = (u_max - u) * lam[i]
-        else:
-            for i, u in enumerate(adc):
-                p[i] = u * lam[i]
-        pmin = min(p)
+        """Refresh ``p`` (2.1, 2.2), ``h`` (2.4), ``found``, ``crossing``, ``turn`` from one reading."""
+        self.p = p = [c - g * u for (c, g), u in zip(self._cl, adc)]    # 2.1, 2.2
+        thr = self.threshold
+        ranked = sorted(p)
+        pmin = ranked[0]
         if pmin >= thr:                                  # line lost
             self.found = self.crossing = False
             if not self.turn:
@@ -84,38 +88,40 @@ class LineSensor:
                 self.turn = 1 if h > 0.25 * self.h_edge else (-1 if h < -0.25 * self.h_edge else 0)
             self.h = self.turn * self.h_edge if self.turn else self.h_line
             return self.h
-        on = [i for i, v in enumerate(p) if v < thr]
         self.found = True
-        n = self.n
-        if len(on) > self.max_line:                      # wide reading
+        n1 = self.n - 1
+        k = lo = hi = p.index(pmin)
+        while lo > 0 and p[lo - 1] < thr:
+            lo -= 1
+        while hi < n1 and p[hi + 1] < thr:
+            hi += 1
+        if hi - lo < n1 and ranked[hi - lo + 1] < thr:   # more line sensors than this run
+            lo, hi, k = self._nearest_run(p)
+        if hi - lo >= self.max_line:                     # wide reading
             self.crossing = True
-            right, left = on[0] == 0, on[-1] == n - 1
+            right, left = lo == 0, hi == n1
             self.turn = 0 if right == left else (1 if left else -1)
             self.h = self.turn * self.h_edge if self.turn else self.h_line
             return self.h
         self.crossing, self.turn = False, 0
-        if on[-1] - on[0] + 1 == len(on):
-            k = p.index(pmin)
-        else:
-            k = self._nearest_run_minimum(on)
         p_prev = p[k - 1] if k > 0 else 1.0
-        p_next = p[k + 1] if k < n - 1 else 1.0
-        self.h = self.h_line = parabola_vertex(p_prev, p[k], p_next, k, n, self.pitch)
+        p_next = p[k + 1] if k < n1 else 1.0
+        self.h = self.h_line = parabola_vertex(p_prev, p[k], p_next, k, n1 + 1, self.pitch)
         return self.h
 
-    def _nearest_run_minimum(self, on: list[int]) -> int:
-        """Of several separate runs of line sensors, the minimum of the run nearest the last ``h``."""
-        p, n, pitch = self.p, self.n, self.pitch
-        last = self.h_line / pitch + 0.5 * (n - 1)       # previous position in sensor units
-        best_k, best_d = on[0], float("inf")
-        start = on[0]
-        for j, i in enumerate(on):
-            if j + 1 == len(on) or on[j + 1] != i + 1:   # run start..i ends here
-                run = range(start, i + 1)
-                k = min(run, key=p.__getitem__)
-                d = abs(k - last)
-                if d < best_d:
-                    best_k, best_d = k, d
-                if j + 1 < len(on):
-                    start = on[j + 1]
-        return best_k
+    def _nearest_run(self, p: list[float]) -> tuple[int, int, int]:
+        """Of several separate runs of line sensors, the (first, last, minimum) indices of
+        the run whose minimum is nearest the last measured position."""
+        thr, n = self.threshold, self.n
+        last = self.h_line / self.pitch + 0.5 * (n - 1)  # previous position in sensor units
+        best, best_d, i = (0, 0, 0), float("inf"), 0
+        while i < n:
+            if p[i] < thr:
+                lo = i
+                while i + 1 < n and p[i + 1] < thr:
+                    i += 1
+                k = min(range(lo, i + 1), key=p.__getitem__)
+                if abs(k - last) < best_d:
+                    best, best_d = (lo, i, k), abs(k - last)
+            i += 1
+        return best

@@ -250,18 +250,18 @@ class FaultSpec(Strict):
 class FirmwareSpec(Strict):
     """Settings of the reference firmware (thesis algorithms)."""
 
-    line_kp: float = 0.06
-    line_ki: float = 0.0
-    line_kd: float = 0.0015
+    line_kp: float = Field(7.5, description="(m/s of v_R − v_L) per m of h, at tuned_offset_mm (docs/firmware.md)")
+    line_ki: float = Field(0.0, description="(m/s) per (m·s)")
+    line_kd: float = Field(0.1, description="(m/s) per (m/s)")
     tuned_offset_mm: PositiveMM = 200.0
     offset_scheduling: bool = True
-    wheel_kp: float = 0.9
-    wheel_ki: float = 30.0
+    wheel_kp: float = Field(90.0, description="V per m/s of wheel-speed error")
+    wheel_ki: float = Field(900.0, description="V per m of integrated wheel-speed error")
     speed_window: Annotated[int, Field(ge=2, le=256)] = 16
     odometry: Literal["thesis", "midpoint"] = "thesis"
     gyro_heading: bool = False
     corner_accel_mps2: PositiveMM = 5.0
-    max_accel_mps2: PositiveMM = 4.0
+    max_accel_mps2: PositiveMM = Field(2.5, description="a_w,max of eq. 4.2; the default drive reaches ~3 m/s²")
     top_speed_mps: PositiveMM = 2.5
     curvature_window_mm: PositiveMM = 50.0
     profile: Literal["global", "per_corner"] = "global"
@@ -341,9 +341,14 @@ class SpecsSpec(Strict):
 
 # --------------------------------------------------------------------------- scenario
 def _base_needs_less(schema: dict[str, Any]) -> None:
-    """JSON Schema: a base file (``base: true``) need not give the required keys."""
-    schema["if"] = {"properties": {"base": {"const": True}}, "required": ["base"]}
-    schema["else"] = {"required": schema.pop("required")}
+    """JSON Schema: a base file (``base: true``) need not give a name or a track, and a
+    file that ``extends`` another may take its track from there (editors see one file)."""
+    schema.pop("required")
+    is_base = {"properties": {"base": {"const": True}}, "required": ["base"]}
+    schema["allOf"] = [
+        {"if": is_base, "else": {"required": ["name"]}},
+        {"if": {"anyOf": [is_base, {"required": ["extends"]}]}, "else": {"required": ["track"]}},
+    ]
 
 
 class Scenario(Strict):

@@ -69,6 +69,7 @@ def test_equal_and_opposite_pwm_spins_in_place():
 
 def test_encoder_counts_match_wheel_travel_including_wrap():
     w = world()
+    x0 = w.truth.x
     raw_l, raw_r = [], []
     cmd = ActuatorFrame(3000, 3000)
     for _ in range(3000):
@@ -78,15 +79,41 @@ def test_encoder_counts_match_wheel_travel_including_wrap():
         w.actuate(cmd)
     f = w.sense()
     raw_l.append(f.enc_left)
+    raw_r.append(f.enc_right)
     counts = unwrap(raw_l)
+    assert np.array_equal(unwrap(raw_r), counts)  # same motors, same wheels: same counts
     assert max(raw_l) > 60000 and counts[-1] > 3 * 65536  # wrapped several times
     cpr = 40960
     # counts follow the motor angle exactly (floor), the wheel within the gear play
     assert counts[-1] == math.floor(w.truth.motor_angle_left * cpr / (2 * math.pi))
-    travel = w.truth.x - 0.0  # straight along +x, no slip at this torque
+    travel = w.truth.x - x0  # straight along +x, no slip at this torque
     play = math.radians(1.0)
     assert counts[-1] * math.pi * 0.060 / cpr == pytest.approx(travel, abs=0.030 * play + 1e-5)
     assert w.truth.slip_left == pytest.approx(0.0, abs=1e-9)
+
+
+def test_backlash_is_a_dead_band_in_the_encoder_counts():
+    """From rest the encoder counts half the play before the wheel turns; on a reversal
+    the counts run back through the whole play while the wheel keeps rolling forward."""
+    w = world()
+    counts_per_rad = 40960 / (2 * math.pi)
+    play = math.radians(1.0)
+    cmd = ActuatorFrame(1500, 1500)
+    enc = []
+    while w.truth.wheel_angle_left == 0.0:
+        enc.append(w.sense().enc_left)
+        w.actuate(cmd)
+    # ≈ 57 counts with the wheel still (the last read is up to one step's advance short of it)
+    assert play / 2 * counts_per_rad - 8 < enc[-1] <= play / 2 * counts_per_rad
+    assert len(enc) > 5
+    drive(w, 1500, 1500, 500)
+    lead = w.sense().enc_left - w.truth.wheel_angle_left * counts_per_rad  # motor ahead by half the play
+    assert lead == pytest.approx(play / 2 * counts_per_rad, abs=1.5)
+    wheel_before = w.truth.wheel_angle_left
+    drive(w, -1500, -1500, 15)  # reversed: the motor crosses the play, the wheel is not driven
+    assert w.truth.wheel_angle_left > wheel_before  # still rolling forward
+    lag = w.sense().enc_left - w.truth.wheel_angle_left * counts_per_rad
+    assert lag == pytest.approx(-play / 2 * counts_per_rad, abs=1.5)  # ≈ 114 counts swept
 
 
 def test_above_the_count_rate_limit_the_measured_speed_collapses():
@@ -122,6 +149,8 @@ def test_turn_above_mu_g_slides_and_truth_reports_it():
 # ------------------------------------------------------------------ sensors
 def test_truth_lateral_matches_the_bar_geometry_on_a_straight():
     w = world()
+    assert w.truth.x == pytest.approx(-0.125)  # built with the bar centre on the track's start
+    w.reset(0.0, 0.0, 0.0)
     w.sense()
     t = w.truth
     pitch = 0.012
@@ -231,13 +260,3 @@ def test_sense_refills_the_same_frame_and_reset_keeps_the_clock():
     w.reset(1.0, 0.0, 0.0)
     assert w.truth.v == 0.0 and w.truth.x == 1.0
     assert w.sense().t_us == 500_000 and w.frame.enc_left == enc
-
-
-def test_actuation_latency_delays_commands():
-    w = world(faults=FaultSpec(actuation_latency_steps=3))
-    cmd = ActuatorFrame(5000, 5000)
-    for _ in range(3):
-        w.actuate(cmd)
-        assert w.truth.current_left_a == 0.0
-    w.actuate(cmd)
-    assert w.truth.current_left_a > 0.5

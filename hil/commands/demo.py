@@ -10,6 +10,7 @@ Then a summary plot and a results file.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from rich.console import Console
@@ -42,7 +43,7 @@ def _load(folder: Path, name: str):
 
 
 def main(args) -> int:
-    console = Console()
+    console = Console(width=None if sys.stdout.isatty() else 110)
     out: Path = args.out
     folder: Path = args.scenarios
     records: list[dict] = []

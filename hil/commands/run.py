@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import sys
 from pathlib import Path
 
 from rich.console import Console
@@ -62,21 +63,22 @@ def verdict_table(report: RunReport) -> Table:
     status = "PASS" if report.passed else "FAIL"
     table = Table(title=f"{plan.label}  {status}  ({outcome.identity.name} {outcome.identity.version})",
                   title_justify="left")
-    table.add_column("spec", no_wrap=True, min_width=38)
-    for col in ("value", "limit", "unit", "where", "verdict"):
+    table.add_column("spec", no_wrap=True)
+    for col in ("value", "limit", "where", "verdict"):
         table.add_column(col, justify="right" if col in ("value", "limit") else "left", no_wrap=True)
     for v in report.verdicts:
         where = f"s={v.where_s_m:.2f} m" if v.where_s_m is not None else ""
         if v.where_t_s is not None:
             where += f" t={v.where_t_s:.2f} s"
-        table.add_row(f"{v.name}.{v.measurement}", f"{v.value:.4g}", f"≤ {v.limit:.4g}", v.unit, where,
+        unit = f" {v.unit}" if v.unit else ""
+        table.add_row(f"{v.name}.{v.measurement}", f"{v.value:.4g}{unit}", f"≤ {v.limit:.4g}{unit}", where,
                       "[green]PASS[/]" if v.passed else "[red]FAIL[/]")
     return table
 
 
 def main(args) -> int:
     plans = plans_from_args(args)
-    console = Console()
+    console = Console(width=None if sys.stdout.isatty() else 110)
     records, reports = [], []
     complete = False
     try:

@@ -1,0 +1,73 @@
+"""``hil track show``: PNG (and .rrd) of a point file or a scenario's track; one-line errors, exit 2."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from rerun.chunk import RrdReader
+
+from hil.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOTRACE = ROOT / "scenarios" / "tracks" / "robotrace"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+SCENARIO = """\
+schema_version: 1
+name: corner loop
+track:
+  closed: true
+  segments:
+    - straight: {length_mm: 1000}
+    - arc: {radius_mm: 100, angle_deg: 90}
+    - straight: {length_mm: 400}
+    - corner: left
+    - straight: {length_mm: 1200}
+    - corner: left
+    - straight: {length_mm: 400}
+    - arc: {radius_mm: 100, angle_deg: 90}
+"""
+
+
+def test_show_robotrace_file_default_path(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["track", "show", str(ROBOTRACE / "2019kansai.tsv")]) == 0
+    png = tmp_path / "out" / "track-2019kansai.png"
+    assert png.read_bytes().startswith(PNG_MAGIC)
+    assert capsys.readouterr().out == "wrote out/track-2019kansai.png\n"
+
+
+def test_show_segment_scenario_with_rerun(tmp_path, capsys):
+    scenario = tmp_path / "loop.yaml"
+    scenario.write_text(SCENARIO)
+    png, rrd = tmp_path / "pics" / "loop.png", tmp_path / "loop.rrd"
+    assert main(["track", "show", str(scenario), "--out", str(png), "--rerun", str(rrd)]) == 0
+    assert png.read_bytes().startswith(PNG_MAGIC)
+    assert capsys.readouterr().out.splitlines() == [f"wrote {png}", f"wrote {rrd}"]
+    entities = {str(chunk.entity_path) for chunk in RrdReader(rrd).stream().to_chunks()}
+    assert {"/world/track/centreline", "/world/track/markers", "/world/track/start",
+            "/world/track/corners"} <= entities
+
+
+def test_missing_file_exits_2_with_one_line(tmp_path):
+    missing = tmp_path / "nowhere.yaml"
+    run = subprocess.run([sys.executable, "-m", "hil.cli", "track", "show", str(missing)],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=60)
+    assert run.returncode == 2
+    assert run.stderr == f"hil: error: {missing}: no such file\n"
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("x_mm,y_mm\n0,0\n1,oops\n", "bad.csv:3: column y_mm: 'oops' is not a number"),
+    ("x_mm,y_mm\n0,0\n", "bad.csv: a track needs at least 2 distinct points, found 1"),
+])
+def test_bad_point_file_exits_2(tmp_path, capsys, text, message):
+    bad = tmp_path / "bad.csv"
+    bad.write_text(text)
+    assert main(["track", "show", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err
