@@ -103,6 +103,27 @@ def robot_start_pose(track: Track, offset_m: float) -> tuple[float, float, float
     return x - offset_m * math.cos(theta), y - offset_m * math.sin(theta), theta
 
 
+def _advance(progress: float, s_nearest: float, travelled: float, length: float, closed: bool) -> float:
+    """New lap progress from the nearest-point arc length of the bar centre.
+
+    Near a self-crossing the nearest piece can be the other branch of the course;
+    then (and when the line is out of reach) the progress advances by the
+    distance travelled instead of jumping.
+    """
+    if closed:
+        turns = math.floor(progress / length)
+        candidate = turns * length + s_nearest
+        if candidate - progress > length / 2:
+            candidate -= length
+        elif progress - candidate > length / 2:
+            candidate += length
+    else:
+        candidate = s_nearest
+    if -PROGRESS_JUMP_M < candidate - progress < PROGRESS_JUMP_M:
+        return candidate
+    return progress + travelled
+
+
 def execute(plan: RunPlan, track: Track | None = None, target: Target | None = None) -> RunOutcome:
     """Run one plan to the end; Ctrl-C ends it early with ``interrupted`` set."""
     scenario = plan.loaded.scenario
@@ -164,7 +185,6 @@ def _drive_lap(phase: str, world: World, target: Target, recorder: TraceRecorder
     max_steps = int(run.time_limit_s * rate)
     off_limit = run.off_line_limit_mm / 1000.0
     lap_len = track.length_m - (0.0 if track.closed else LAP_END_TOLERANCE_M)
-    half = track.length_m / 2.0
     latency = scenario.faults.actuation_latency_steps
     delay = _LatencyLine(latency) if latency else None
 
@@ -174,8 +194,9 @@ def _drive_lap(phase: str, world: World, target: Target, recorder: TraceRecorder
     record = recorder.recorder(phase, world, frame, target)
     step, sense, actuate = target.step, world.sense, world.actuate
     t0 = truth.t_s
-    s_prev = truth.s_m
-    progress = 0.0
+    dt = 1.0 / rate
+    length = track.length_m
+    progress = 0.0  # bar arc length along the lap, unwrapped
     reason = "time_limit"
     n = 0
     for n in range(1, max_steps + 1):
@@ -183,13 +204,7 @@ def _drive_lap(phase: str, world: World, target: Target, recorder: TraceRecorder
         cmd = step(frame)
         record(cmd, progress)
         actuate(delay(cmd) if delay else cmd)
-        s = truth.s_m
-        ds = s - s_prev
-        s_prev = s
-        if ds < -half and track.closed:
-            ds += track.length_m
-        if -PROGRESS_JUMP_M < ds < PROGRESS_JUMP_M:
-            progress += ds
+        progress = _advance(progress, truth.s_m, truth.v * dt, length, track.closed)
         if progress >= lap_len:
             reason = "lap_done"
             break

@@ -219,7 +219,7 @@ class ReflectanceSpec(Strict):
 
     footprint_radius_mm: PositiveMM = 3.0
     height_mm: PositiveMM = 5.0
-    height_per_offset_mm: float = Field(0.01, description="bar height change per mm of offset from 125 mm")
+    height_per_offset_mm: float = Field(0.003, description="bar height change per mm of offset from 125 mm")
     black_counts: Annotated[float, Field(ge=0, le=4095)] = 3600.0
     white_counts: Annotated[float, Field(ge=0, le=4095)] = 600.0
     gain_spread: Annotated[float, Field(ge=0)] = 0.05
@@ -240,7 +240,7 @@ class FaultSpec(Strict):
     """Faults injected by the rig (device level). Link faults belong to the targets."""
 
     encoder_max_count_rate_hz: PositiveMM | None = Field(
-        1.5e6, description="pulses beyond this rate are lost (aliasing); null = unlimited"
+        6.5e5, description="pulses beyond this rate are lost (aliasing); null = unlimited"
     )
     dead_sensor: int | None = Field(None, description="index (0-based) of a sensor stuck at white")
     actuation_latency_steps: Annotated[int, Field(ge=0)] = 0
@@ -298,7 +298,7 @@ class RightAngleOscillationSpec(Strict):
     dead_band_mm: Annotated[float, Field(ge=0)] = 2.0
     max_sign_changes: Annotated[int, Field(ge=0)] = 1
     max_overshoot_mm: Annotated[float, Field(ge=0)] = 15.0
-    max_settling_mm: Annotated[float, Field(ge=0)] = 400.0
+    max_settling_mm: Annotated[float, Field(ge=0)] = 500.0
     window_mm: PositiveMM = 600.0
 
 

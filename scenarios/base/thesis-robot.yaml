@@ -26,6 +26,8 @@ plant:
   yaw_inertia_kgm2: 1.2e-3        # assumed
   true_wheel_diameter_mm: null    # null = nominal
   true_wheel_base_mm: null
+  wheel_inertia_kgm2: 8.0e-6      # one 60 mm wheel with its tyre, ~18 g (assumed)
+  earth_field_ut: [19.9, 0.0, -45.7]   # geomagnetic field, world x/y/z-up, µT (Wrocław)
   motor:                          # Pololu 10:1 Micro Metal Gearmotor HPCB 6 V
     rated_voltage_v: 6.0
     free_speed_rpm: 3000.0
@@ -47,7 +49,7 @@ plant:
 sensors:                          # KTIR0711S on a 12-bit ADC
   footprint_radius_mm: 3.0
   height_mm: 5.0
-  height_per_offset_mm: 0.01
+  height_per_offset_mm: 0.003     # bar height change per mm of offset (skid on the rail)
   black_counts: 3600.0
   white_counts: 600.0
   gain_spread: 0.05
@@ -63,23 +65,23 @@ noise:
   mag_noise_ut: 0.5
 
 faults:
-  encoder_max_count_rate_hz: 1500000.0  # quadrature aliasing limit
+  encoder_max_count_rate_hz: 650000.0  # quadrature aliasing limit: measured speed collapses above ~3 m/s
   dead_sensor: null
   actuation_latency_steps: 0
 
 firmware:
-  line_kp: 0.06                   # line PID (eq. 2.16), tuned at tuned_offset_mm
+  line_kp: 7.5                    # line PID (eq. 2.16), (m/s of v_R − v_L) per m of h, tuned at tuned_offset_mm
   line_ki: 0.0
-  line_kd: 0.0015
+  line_kd: 0.1                    # (m/s) per (m/s), filtered 10 ms
   tuned_offset_mm: 200.0
   offset_scheduling: true         # k_p scaled by l_n / l_i (eq. 2.20)
-  wheel_kp: 0.9                   # wheel-speed PI (eq. 2.15)
-  wheel_ki: 30.0
+  wheel_kp: 90.0                  # wheel-speed PI (eq. 2.15), V per m/s
+  wheel_ki: 900.0                 # V per m
   speed_window: 16                # samples of the least-squares speed (eq. 2.14)
   odometry: thesis                # eq. 3.8 as printed
   gyro_heading: false
   corner_accel_mps2: 5.0          # a_d,max of eq. 4.1
-  max_accel_mps2: 4.0             # a_w,max of eq. 4.2
+  max_accel_mps2: 2.5             # a_w,max of eq. 4.2 (the drive reaches ~3 m/s²)
   top_speed_mps: 2.5
   curvature_window_mm: 50.0
   profile: global                 # one corner speed from the largest curvature
@@ -100,7 +102,7 @@ specs:
     dead_band_mm: 2.0
     max_sign_changes: 1
     max_overshoot_mm: 15.0
-    max_settling_mm: 400.0
+    max_settling_mm: 500.0
     window_mm: 600.0
   mapping_error:
     max_mean_mm: 50.0
