@@ -91,7 +91,7 @@ def test_clipping_at_the_adc_range():
 def test_height_changes_contrast_and_footprint():
     spec = ReflectanceSpec()
     assert sensor_height_mm(spec, 125.0) == spec.height_mm
-    assert sensor_height_mm(spec, 200.0) == pytest.approx(spec.height_mm + 0.75)
+    assert sensor_height_mm(spec, 200.0) == pytest.approx(spec.height_mm + 75 * spec.height_per_offset_mm)
     near, far = (make(offset_mm=o, gain_spread=0.0, offset_spread_counts=0.0) for o in (50.0, 200.0))
     assert near.white_level[0] < spec.white_counts < far.white_level[0]  # less light from higher up
     assert near.black_level[0] == far.black_level[0] == spec.black_counts
