@@ -1,8 +1,8 @@
 """The run trace: ground truth, frames, commands and telemetry as columnar arrays.
 
 Recording is on the hot path: one ``attrgetter`` call per record (a C call that
-reads all the fields at once) and one ``list.append`` per group; the rows are
-turned into numpy columns once, at the end of the run.
+reads all the fields at once) extending flat lists; they become numpy columns in
+one conversion each at the end of the run.
 """
 
 from __future__ import annotations
@@ -53,19 +53,17 @@ class Trace:
 
 
 class TraceRecorder:
-    """Appends one row per control step; ``finish`` builds the ``Trace``."""
+    """Extends flat lists by one row per control step; ``finish`` builds the ``Trace``."""
+
+    _GROUPS = (TRUTH_FIELDS, FRAME_FIELDS, COMMAND_FIELDS, TELEMETRY_FIELDS)
 
     def __init__(self) -> None:
-        self._truth = attrgetter(*TRUTH_FIELDS)
-        self._frame = attrgetter(*FRAME_FIELDS)
-        self._command = attrgetter(*COMMAND_FIELDS)
-        self._telemetry = attrgetter(*TELEMETRY_FIELDS)
-        self._rows: list[tuple] = []
-        self._adc: list[tuple] = []
-        self._lateral: list[tuple] = []
-        self._gyro: list[tuple] = []
+        self._getters = tuple(attrgetter(*names) for names in self._GROUPS)
+        self._values: list[float] = []  # per step: truth, frame, command, telemetry fields, progress
+        self._adc: list[int] = []
+        self._lateral: list[float] = []
+        self._gyro: list[int] = []
         self._phase: list[int] = []
-        self._progress: list[float] = []
 
     def recorder(self, phase: str, world, frame, target):
         """Return the per-step ``record(cmd, progress_m)`` closure for one phase (hot path).
@@ -74,43 +72,44 @@ class TraceRecorder:
         track since the lap started.
         """
         phase_id = PHASES.index(phase)
-        truth_of, frame_of, command_of, telemetry_of = self._truth, self._frame, self._command, self._telemetry
-        truth = world.truth
-        append_row, append_adc, append_lat, append_gyro, append_phase, append_progress = (
-            self._rows.append, self._adc.append, self._lateral.append, self._gyro.append,
-            self._phase.append, self._progress.append)
+        truth_of, frame_of, command_of, telemetry_of = self._getters
+        truth, adc, lateral, gyro = world.truth, frame.adc, world.truth.sensor_lateral_m, frame.gyro
+        put, put_adc, put_lat, put_gyro, put_phase = (
+            self._values.extend, self._adc.extend, self._lateral.extend, self._gyro.extend, self._phase.append)
 
         def record(cmd, progress_m: float) -> None:
-            append_row((truth_of(truth), frame_of(frame), command_of(cmd), telemetry_of(target.telemetry)))
-            append_adc(tuple(frame.adc))
-            append_lat(tuple(truth.sensor_lateral_m))
-            append_gyro(tuple(frame.gyro))
-            append_phase(phase_id)
-            append_progress(progress_m)
+            put(truth_of(truth))
+            put(frame_of(frame))
+            put(command_of(cmd))
+            put(telemetry_of(target.telemetry))
+            put((progress_m,))
+            put_adc(adc)
+            put_lat(lateral)
+            put_gyro(gyro)
+            put_phase(phase_id)
 
         return record
 
     def finish(self, maps: dict[str, Any], meta: dict[str, Any]) -> Trace:
-        n = len(self._rows)
-
-        def group(index: int, names: tuple[str, ...]) -> dict[str, np.ndarray]:
-            if n == 0:
-                return {name: np.zeros(0) for name in names}
-            block = np.array([row[index] for row in self._rows], dtype=float)
-            return {name: block[:, i] for i, name in enumerate(names)}
-
-        frame = group(1, FRAME_FIELDS)
+        n = len(self._phase)
+        widths = [len(names) for names in self._GROUPS]
+        values = np.array(self._values, dtype=float).reshape(n, sum(widths) + 1)
+        columns, start = [], 0
+        for names, width in zip(self._GROUPS, widths):
+            columns.append({name: values[:, start + i] for i, name in enumerate(names)})
+            start += width
+        truth, frame, command, telemetry = columns
         return Trace(
             step=np.arange(n),
             phase=np.array(self._phase, dtype=np.int8),
-            progress_m=np.array(self._progress, dtype=float),
-            truth=group(0, TRUTH_FIELDS),
+            progress_m=values[:, start],
+            truth=truth,
             frame=frame,
             adc=np.array(self._adc, dtype=np.uint16).reshape(n, -1),
             sensor_lateral_m=np.array(self._lateral, dtype=float).reshape(n, -1),
             gyro=np.array(self._gyro, dtype=np.int16).reshape(n, 3),
-            command=group(2, COMMAND_FIELDS),
-            telemetry=group(3, TELEMETRY_FIELDS),
+            command=command,
+            telemetry=telemetry,
             maps=maps,
             meta=meta,
         )

@@ -40,9 +40,9 @@ track:
     - straight: {length_mm: 1200}
     - corner: left                             # right angle 2
     # left side, southbound, and back to the start
-    - straight: {length_mm: 900}
-    - arc: {radius_mm: 100, angle_deg: 90}
-    - straight: {length_mm: 500}
+    - straight: {length_mm: 800}
+    - arc: {radius_mm: 200, angle_deg: 90}
+    - straight: {length_mm: 400}
 
 robot:
   offset_mm: 125.0

@@ -14,11 +14,12 @@ robot:
   offset_mm: [50, 75, 100, 125, 150, 175, 200]
 
 plant:
-  true_wheel_base_mm: 151.5
+  motor: {backlash_deg: 2.0}
 
 run:
   mode: mapping
   seeds: 7
+  off_line_limit_mm: 120.0     # at l = 200 mm the bar cannot stay on an R = 100 mm arc (l > R)
 
 specs:
   mapping_error:

@@ -1,8 +1,9 @@
 # yaml-language-server: $schema=../../hil/schema/scenario.schema.json
 #
 # Thesis experiment 5.4: the velocity profile per offset on an arc-heavy track.
-# A smaller offset gives a robot path of lower curvature in the arcs, so the
-# global corner speed of eq. 4.1 falls as the offset grows.
+# On an arc of radius R the wheel axis runs on r = √(R² − l²): a smaller offset
+# gives a robot path of lower curvature, so the global corner speed of eq. 4.1
+# falls as the offset grows.
 schema_version: 1
 name: thesis-velocity-profile
 description: Corner speed (4.1) and fast lap per offset on an arc-heavy closed track (thesis 5.4).
@@ -10,20 +11,17 @@ extends: ../base/thesis-robot.yaml
 
 track:
   closed: true
-  segments:                 # a stadium with an S-bend on each leg: closes by symmetry
-    - straight: {length_mm: 400}
-    - arc: {radius_mm: 150, angle_deg: 90}
-    - arc: {radius_mm: 150, angle_deg: -90}
-    - straight: {length_mm: 400}
+  segments:                 # an arc-heavy stadium: long constant-radius turns
+    - straight: {length_mm: 500}
     - arc: {radius_mm: 250, angle_deg: 180}
-    - straight: {length_mm: 400}
-    - arc: {radius_mm: 150, angle_deg: 90}
-    - arc: {radius_mm: 150, angle_deg: -90}
-    - straight: {length_mm: 400}
+    - straight: {length_mm: 500}
     - arc: {radius_mm: 250, angle_deg: 180}
 
 robot:
   offset_mm: [50, 75, 100, 125, 150, 175, 200]
+
+firmware:
+  curvature_window_mm: 300.0   # moving mean of K_r (step 1 of 4.2) long enough to smooth the arc entries
 
 run:
   mode: both
