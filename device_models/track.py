@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from math import atan2
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,7 @@ CELL_M = 0.02  # cursor grid cell
 REACH_M = 0.12  # default cursor reach: farther points get lateral = inf
 _KEY = 1 << 22  # grid key = ix * _KEY + iy
 _WALK = 3  # pieces a cursor walks from its hint before asking the grid
+_TAU = 2.0 * math.pi
 
 
 # --------------------------------------------------------------------------- building
@@ -625,6 +627,44 @@ def _edge_clearance(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
     return best
 
 
+def _arc_runs(pc: _Pieces) -> list[tuple | None]:
+    """Per piece, its sampled arc's polar lookup ``(cx, cy, a0, sign, 1/δ, first, count)``, or None.
+
+    The chords of an arc sampled at equal angles form a regular polygon: the bisectors
+    at its inner vertices all pass through the arc's centre, so the piece whose wedge
+    holds a point is ``⌊(polar angle − a0)/δ⌋`` from the run's first piece. A run is a
+    string of consecutive pieces (three or more) whose two end bisectors meet at the
+    same centre. The cursor only takes the lookup's answer as a candidate and tests it
+    like any hint, so an irregular run costs time, never exactness.
+    """
+    n = len(pc)
+    runs: list[tuple | None] = [None] * n
+    ta, tb = pc.tan_start, pc.tan_end
+    ok = (ta * tb > 0.0) & (np.abs(ta + tb) > 1e-12)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hc = np.where(ok, pc.length / (ta + tb), 0.0)  # the bisectors meet at (t, h) = (hc·ta, hc), piece frame
+    centre = pc.a + (hc * ta)[:, None] * pc.u + hc[:, None] * np.column_stack([-pc.u[:, 1], pc.u[:, 0]])
+    radius = np.abs(hc)
+    same = ok[:-1] & ok[1:] & (np.hypot(*(centre[1:] - centre[:-1]).T) <= 1e-9 + 1e-6 * radius[:-1]) & \
+        (np.sign(ta[:-1]) == np.sign(ta[1:]))
+    j = 0
+    while j < n:
+        k = j
+        while k < n - 1 and same[k]:
+            k += 1
+        if k - j >= 2:  # pieces j..k
+            c = centre[j:k + 1].mean(axis=0)
+            ra, rb = pc.a[j:k + 1] - c, pc.b[j:k + 1] - c
+            steps = np.abs(np.arctan2(ra[:, 0] * rb[:, 1] - ra[:, 1] * rb[:, 0], (ra * rb).sum(axis=1)))
+            extent = float(steps.sum())
+            if extent < 2.0 * math.pi - 1e-9:
+                run = (float(c[0]), float(c[1]), math.atan2(ra[0, 1], ra[0, 0]), 1.0 if ta[j] > 0.0 else -1.0,
+                       (k + 1 - j) / extent, j, k + 1 - j)
+                runs[j:k + 1] = [run] * (k + 1 - j)
+        j = k + 1
+    return runs
+
+
 # --------------------------------------------------------------------------- the cursor (pure Python)
 class _Index:
     """Per reach: the piece records of the cursor and the spatial grid of candidate pieces.
@@ -655,6 +695,7 @@ class _Index:
         self.x0, self.y0, self.x1, self.y1 = float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
         self.ox, self.oy = self.x0 - CELL_M, self.y0 - CELL_M  # every cell index is >= 1
         self.grid = self._grid(pc)
+        self.arcs = _arc_runs(pc)
 
     def _grid(self, pc: _Pieces) -> dict[int, tuple]:
         reach = self.reach
@@ -833,6 +874,85 @@ class TrackCursor:
                 ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, _ = piece
                 if k == 0:
                     self._hint_many = piece
+
+    def nearest_bar(self, xb: float, yb: float, cos_th: float, sin_th: float, offsets,
+                    out_lateral: list, out_s: list) -> tuple[float, float]:
+        """The sensor-bar query: :meth:`nearest` of the bar centre and of each sensor.
+
+        The sensors lie on the bar's line, sensor k at ``offsets[k]`` (sorted, + = left)
+        along the left normal ``(−sin θ, cos θ)`` of the heading from the centre
+        ``(xb, yb)``; their (lateral_m, s_m) go to ``out_lateral[k]``, ``out_s[k]``, and the
+        centre's is returned. Each line piece's fast test is a convex region of the plane
+        (a strip trimmed by two bisectors and two clearances, see :meth:`nearest`), so when
+        the hint piece passes it for the two end sensors it holds the whole bar: then every
+        sensor is one multiply-add from the centre's piece coordinates. Otherwise the
+        sensors are taken in order, each starting from the piece of the one before, an
+        arc's chords found by their polar angle (:func:`_arc_runs`), the rest by
+        :meth:`_Index.locate`. Same answers as :meth:`nearest` point by point.
+        """
+        ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j = piece = self._hint_many
+        dx = xb - ax
+        dy = yb - ay
+        tc = ux * dx + uy * dy  # the centre in the piece's frame, and the rates per metre of offset
+        hc = ux * dy - uy * dx
+        gt = uy * cos_th - ux * sin_th
+        gh = ux * cos_th + uy * sin_th
+        o = offsets[0]
+        t = tc + o * gt
+        h = hc + o * gh
+        if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+            o = offsets[-1]
+            t = tc + o * gt
+            h = hc + o * gh
+            if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                sc = s0 + tc * sk
+                gs = gt * sk
+                k = 0
+                for o in offsets:
+                    out_lateral[k] = hc + o * gh
+                    out_s[k] = sc + o * gs
+                    k += 1
+                self._hint = piece
+                return hc, sc
+        index = self._index
+        arcs, records, locate = index.arcs, index.records, index.locate
+        k = 0
+        for o in offsets:
+            t = tc + o * gt
+            h = hc + o * gh
+            if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                out_lateral[k] = h
+                out_s[k] = s0 + t * sk
+            else:
+                x = xb - o * sin_th
+                y = yb + o * cos_th
+                arc = arcs[j]
+                m = -1 if arc is None else int((atan2(y - arc[1], x - arc[0]) - arc[2]) * arc[3] % _TAU * arc[4])
+                if 0 <= m < arc[6]:  # start from the chord whose wedge holds the polar angle
+                    piece = records[arc[5] + m]
+                    ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, _ = piece
+                    dx = x - ax
+                    dy = y - ay
+                    t = ux * dx + uy * dy
+                    h = ux * dy - uy * dx
+                    if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                        out_lateral[k] = h
+                        out_s[k] = s0 + t * sk
+                    else:
+                        out_lateral[k], out_s[k], piece = locate(x, y, piece, t)
+                else:
+                    out_lateral[k], out_s[k], piece = locate(x, y, piece, t)
+                ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j = piece
+                dx = xb - ax
+                dy = yb - ay
+                tc = ux * dx + uy * dy
+                hc = ux * dy - uy * dx
+                gt = uy * cos_th - ux * sin_th
+                gh = ux * cos_th + uy * sin_th
+                if k == 0:
+                    self._hint_many = piece
+            k += 1
+        return self.nearest(xb, yb)
 
     def pieces(self, x: float, y: float, reach_m: float) -> list[tuple[float, float]]:
         """(lateral_m, s_m) of each distinct line piece within ``reach_m``, nearest first.

@@ -5,31 +5,41 @@ One step, in the thesis's order (3.2): line position (2.1–2.4) → wheel speed
 (3.2–3.7, mapping lap) or self-localisation on the profile (fast lap) → line PID
 (2.16/2.20) → wheel-speed targets → wheel PI (2.15) → voltages clamped to the
 measured V_bat keeping the turn first → duty = V / V_bat · 10000.
+
+Why it is written as one loop. The budget is 20 µs per control step for world,
+firmware and recording together (docs/design-notes.md). In closed loop the world
+step between two firmware steps evicts the firmware's bytecode and objects from the
+CPU caches, so every function call, attribute and object the step touches costs
+about twice what a tight benchmark shows. The step is therefore the body of one
+generator, ``_control_loop``: the whole controller state (wheel-speed windows,
+pose, PID and PI integrators, lap state) lives in its local variables, the thesis's
+small per-equation functions are inlined (equation numbers in the comments), and
+only the rare events (a map sample, several lines under the bar) call out.
+
+The same arithmetic, operation by operation, is written one equation per function
+in ``line_position``, ``wheel_speed``, ``odometry``, ``controllers`` and ``mapping``,
+and composed in ``composed.ComposedFirmware`` — the readable specification. The
+tests hold this loop to bit-identical commands, telemetry and maps against it
+(``tests/test_firmware_fused.py``): change the behaviour there first, then here.
 """
 
 from __future__ import annotations
 
 import math
-from importlib import metadata
-
-import numpy as np
 
 from device_models.frames import ActuatorFrame, SensorFrame
+from firmware_ref.composed import PACKAGE_VERSION, U32, map_dump, plan_from_map, run_out
 from firmware_ref.config import FirmwareConfig
-from firmware_ref.controllers import LinePID, WheelPair, scheduled_kp
+from firmware_ref.controllers import scheduled_kp
 from firmware_ref.interface import MODES, Firmware, MapDump, Telemetry
-from firmware_ref.line_position import LineSensor
+from firmware_ref.line_position import live_normaliser, nearest_run, normalisation_terms, normaliser
 from firmware_ref.mapping import LineCurvature, MapStore, map_capacity, path_curvature
-from firmware_ref.odometry import Odometry, line_point
-from firmware_ref.profile import Profile, plan_profile
+from firmware_ref.profile import Profile
 from firmware_ref.wheel_speed import WheelSpeed
 
-try:
-    PACKAGE_VERSION = metadata.version("lf-hil")
-except metadata.PackageNotFoundError:  # running from a source tree that is not installed
-    PACKAGE_VERSION = "0+unknown"
 
-U32 = 0xFFFFFFFF
+class FirmwareHalted(RuntimeError):
+    """A step raised; like an MCU after a hard fault, the firmware needs ``reset``."""
 
 
 class ReferenceFirmware(Firmware):
@@ -50,206 +60,328 @@ class ReferenceFirmware(Firmware):
 
     # ------------------------------------------------------------------ contract
     def reset(self, config: FirmwareConfig) -> None:
-        self.config = c = config
-        dt = c.dt_s
-        self._dt = dt
-        self._line = LineSensor(c.sensor_count, c.sensor_pitch_m, c.line_color, c.adc_max,
-                                c.line_threshold, c.max_line_sensors)
-        self._wl = WheelSpeed(c.speed_window, dt, c.metres_per_count)
-        self._wr = WheelSpeed(c.speed_window, dt, c.metres_per_count)
-        self._mpc = c.metres_per_count
-        self._odo = Odometry(c.wheel_base_m, midpoint=c.odometry == "midpoint")
-        kp = scheduled_kp(c.line_kp, c.tuned_offset_m, c.offset_m, c.offset_scheduling)
-        self._pid = LinePID(kp, c.line_ki, c.line_kd, dt, c.line_i_limit_mps, c.line_u_limit_mps,
-                            c.line_d_filter_s)
-        self._wheels = WheelPair(c.wheel_kp, c.wheel_ki, dt)
-        self._map = MapStore(map_capacity(c.map_budget_bytes))
-        self._curv = LineCurvature()
+        self.config = config
+        self._map = MapStore(map_capacity(config.map_budget_bytes))
         self._profile: Profile | None = None
         self._prof_s: list[float] = []
         self._prof_v: list[float] = []
         self._s_end = self._s_stop = 0.0
-        self._vbat_scale = c.adc_ref_v / c.vbat_adc_max * c.vbat_divider
-        self._vbat_min, self._vbat_nominal = c.vbat_min_v, c.vbat_nominal_v
-        self._offset, self._v_map, self._duty_max = c.offset_m, c.mapping_speed_mps, c.duty_max
-        self._spacing, self._angle_step = c.map_spacing_m, c.map_angle_step_rad
-        self._lost_stop, self._gyro_on = c.lost_stop_s, c.gyro_heading
-        self._gyro_rad_per_digit_step = c.gyro_dps_per_digit * math.pi / 180.0 * dt
-        self._gyro_bias = 0.0
-        self._gyro_sum, self._gyro_n = 0, 0
-        self._dv_max = c.max_accel_mps2 * dt
+        self._stop0 = ""                        # the stop reason a mode starts with ("no_map")
         self._cmd = ActuatorFrame()
         self.telemetry = Telemetry()
-        self._mode = "idle"
-        self._begin()
+        self._mode_request = ["idle"]           # read by the loop at its next step
+        self._loop = loop = self._control_loop()
+        next(loop)
+        self._send = loop.send
+
+    @property
+    def _state(self) -> dict:
+        """The loop's local variables after the last step (the firmware's RAM, for tests and
+        debugging): e.g. ``lam`` (λ of 2.3), ``p`` (2.2), ``gyro_bias``, ``pid_integ``."""
+        frame = self._loop.gi_frame
+        return dict(frame.f_locals) if frame is not None else {}
 
     def set_mode(self, mode: str) -> None:
         if mode not in MODES:
             raise ValueError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
-        self._mode = mode
-        self._begin()
-        if mode == "calibrate":
-            self._line.start_calibration()
-            self._gyro_sum, self._gyro_n = 0, 0
-        elif mode == "mapping":
+        self._stop0 = ""
+        if mode == "mapping":
             self._map.clear()
             self._profile, self._prof_s, self._prof_v = None, [], []
         elif mode == "fast":
             self._plan()
+        self._mode_request[:] = [mode]
+
+    def step(self, frame: SensorFrame) -> ActuatorFrame:
+        try:
+            return self._send(frame)
+        except StopIteration:
+            raise FirmwareHalted("firmware_ref stopped after an error in an earlier step; call reset()") from None
 
     def export_map(self) -> MapDump:
-        m, n = self._map, self._map.n
+        return map_dump(self._map, self._profile, self.config.offset_m)
 
-        def f(column) -> np.ndarray:
-            return np.array(column[:n], dtype=float)
-
-        prof = self._profile
-        return MapDump(
-            t_s=np.array(m.t_us[:n], dtype=float) * 1e-6,
-            line_x=f(m.lx), line_y=f(m.ly), line_s=f(m.ls), line_k=f(m.lk),
-            line_found=np.array(m.found[:n], dtype=bool),
-            robot_x=f(m.rx), robot_y=f(m.ry), robot_theta=f(m.rth), robot_s=f(m.rs), robot_k=f(m.rk),
-            profile_s=prof.s.copy() if prof else np.zeros(0),
-            profile_k=prof.k.copy() if prof else np.zeros(0),
-            profile_v=prof.v.copy() if prof else np.zeros(0),
-            v_corner_mps=prof.v_corner if prof else float("nan"),
-            offset_m=self.config.offset_m, truncated=m.full,
-        )
-
-    # ------------------------------------------------------------------ mode changes
-    def _begin(self) -> None:
-        """Controllers, odometry and the lap state start over; encoders rebase at the next step."""
-        self._started = False
-        self._odo.reset()
-        self._pid.reset()
-        self._wheels.reset()
-        self._v_base = 0.0
-        self._lost_s = 0.0
-        self._stop = ""
-        self._seg_T = self._seg_R = 0.0
-        self._last_s = self._last_theta = 0.0
-        self._xl = self._yl = 0.0
-        self._prof_i = 0
-        self._t0_us = 0
-
+    # ------------------------------------------------------------------ fast lap
     def _plan(self) -> None:
         """Fast lap: the velocity profile from the robot path of the last mapping lap (4.1, 4.2)."""
-        m, c = self._map, self.config
-        if m.n < 2:
-            self._profile, self._prof_s, self._prof_v = None, [], []
-            self._stop = "no_map"
+        self._profile = p = plan_from_map(self._map, self.config)
+        if p is None:
+            self._prof_s, self._prof_v = [], []
+            self._stop0 = "no_map"
             return
-        s = np.array(m.rs[:m.n], dtype=float)
-        k = np.array(m.rk[:m.n], dtype=float)
-        self._profile = p = plan_profile(s, k, window_m=c.curvature_window_m, a_d=c.corner_accel_mps2,
-                                         a_w=c.max_accel_mps2, v_top=c.top_speed_mps,
-                                         v_end=c.mapping_speed_mps, mode=c.profile)
         self._prof_s, self._prof_v = p.s.tolist(), p.v.tolist()
-        self._s_end = s_end = self._prof_s[-1]
-        self._s_stop = s_end + max(c.end_runout_fraction * s_end, c.end_runout_min_m)
+        self._s_end, self._s_stop = run_out(self._prof_s[-1], self.config)
 
     # ------------------------------------------------------------------ the control tick
-    def step(self, frame: SensorFrame) -> ActuatorFrame:
-        tel, cmd, mode, line = self.telemetry, self._cmd, self._mode, self._line
-        h = line.update(frame.adc)                                   # 2.1–2.4
-        found = line.found
-        measured = found and not line.crossing                       # a normal reading: h is measured
-        wl, wr = self._wl, self._wr
-        if not self._started:
-            wl.rebase(frame.enc_left)
-            wr.rebase(frame.enc_right)
-            self._t0_us = frame.t_us
-        dl = wl.push(frame.enc_left)                                 # 2.14
-        dr = wr.push(frame.enc_right)
-        v_l, v_r = wl.v, wr.v
-        vbat = frame.vbat_adc * self._vbat_scale
-        if vbat < self._vbat_min:
-            vbat = self._vbat_nominal
-        odo = self._odo
+    def _control_loop(self):
+        """The firmware's main loop: one iteration per sensor frame (``step``)."""
+        c = self.config
+        dt = c.dt_s
+        cos, sin, sorted_, round_, u32 = math.cos, math.sin, sorted, round, U32
+        cmd, tel, request, store = self._cmd, self.telemetry, self._mode_request, self._map
+        append_sample = store.append
 
-        driving = mode == "mapping" or mode == "fast"
-        if driving:
-            mpc = self._mpc
-            odo.update(dl * mpc, dr * mpc,                           # 3.6–3.8
-                       (frame.gyro[2] - self._gyro_bias) * self._gyro_rad_per_digit_step if self._gyro_on else None)
-            if measured:
-                self._xl, self._yl = line_point(odo.x, odo.y, odo.cos_t, odo.sin_t, self._offset, h)   # 3.9
-            if mode == "mapping":
-                self._seg_T += odo.T
-                self._seg_R += odo.R
-                if (not self._started or odo.s - self._last_s >= self._spacing
-                        or abs(odo.theta - self._last_theta) >= self._angle_step):
-                    self._store(frame.t_us, measured)
-                v_goal = self._v_map
+        # line position (2.1–2.4)
+        n = c.sensor_count
+        n1 = n - 1
+        invert = c.line_color == "black"
+        u_max, pitch, thr, max_line = c.adc_max, c.sensor_pitch_m, c.line_threshold, c.max_line_sensors
+        lam = [1.0 / u_max] * n                 # λ of 2.3; uncalibrated: p = w / u_max
+        C, G = normalisation_terms(lam, u_max, invert)
+        p: list[float] = [0.0] * n
+        h_edge = 0.5 * n * pitch
+        h_quarter = 0.25 * h_edge
+        centre = 0.5 * (n - 1)
+        pitch_k = [pitch * (k - 0.5 * (n - 1)) for k in range(n)]   # d(k − ½(n+1)) of 2.4, 0-based k
+        h_line, turn = 0.0, 0
+        cal_sum = [0] * n
+        cal_n = gyro_sum = gyro_n = 0
+        gyro_bias = 0.0                         # mean z rate over the calibration (digits)
+
+        # wheel speeds (2.14): a·S1 − b·S0 on the unwrapped counts, one ring index for both wheels
+        m = c.speed_window
+        m1 = m - 1
+        mpc = c.metres_per_count
+        ws = WheelSpeed(m, dt, mpc)
+        a_ls, b_ls = ws.a, ws.b
+
+        # battery, odometry, map, controllers
+        vbat_scale = c.adc_ref_v / c.vbat_adc_max * c.vbat_divider
+        vbat_min, vbat_nominal = c.vbat_min_v, c.vbat_nominal_v
+        wheel_base, midpoint = c.wheel_base_m, c.odometry == "midpoint"
+        gyro_on = c.gyro_heading
+        gyro_k = c.gyro_dps_per_digit * math.pi / 180.0 * dt
+        offset, v_map, duty_max = c.offset_m, c.mapping_speed_mps, c.duty_max
+        spacing, angle_step = c.map_spacing_m, c.map_angle_step_rad
+        lost_stop, dv_max = c.lost_stop_s, c.max_accel_mps2 * dt
+        curv = LineCurvature()
+        pid_kp = scheduled_kp(c.line_kp, c.tuned_offset_m, c.offset_m, c.offset_scheduling)   # 2.20
+        pid_ki_half_dt, pid_kd_rate = 0.5 * c.line_ki * dt, c.line_kd / dt
+        pid_alpha = dt / (c.line_d_filter_s + dt)
+        pid_i_lim, pid_u_lim = c.line_i_limit_mps, c.line_u_limit_mps
+        w_kp, w_ki_half_dt = c.wheel_kp, 0.5 * c.wheel_ki * dt
+
+        frame = yield
+        while True:
+            # ---------------------------------------------------------- a mode starts from rest
+            mode = request[0]
+            request.clear()
+            mapping, fast = mode == "mapping", mode == "fast"
+            driving, calibrating = mapping or fast, mode == "calibrate"
+            if calibrating:
+                cal_sum = [0] * n
+                cal_n = gyro_sum = gyro_n = 0
+                normalise = live_normaliser(C, G)     # λ changes every step
             else:
-                v_goal = self._fast_speed(odo.s) if self._prof_s else 0.0
-            if found:
-                self._lost_s = 0.0
-            else:
-                self._lost_s += self._dt
-                if self._lost_s > self._lost_stop and not self._stop:
-                    self._stop = "line_lost"
-        elif mode == "calibrate":
-            line.calibrate(frame.adc)
-            self._gyro_sum += frame.gyro[2]
-            self._gyro_n += 1
-            self._gyro_bias = self._gyro_sum / self._gyro_n
-        self._started = True
+                normalise = normaliser(C, G)
+            stop = self._stop0
+            prof_s, prof_v = self._prof_s, self._prof_v
+            prof_last, s_end, s_stop = len(prof_s) - 1, self._s_end, self._s_stop
+            prof_i = 0
+            t0 = frame.t_us
+            prev_l, prev_r = frame.enc_left, frame.enc_right      # rebase: window full of the first reading
+            cnt_l = cnt_r = s0_l = s1_l = s0_r = s1_r = head = 0
+            buf_l, buf_r = [0] * m, [0] * m
+            x = y = theta = s_r = 0.0
+            xl = yl = 0.0
+            seg_T = seg_R = last_s = last_theta = 0.0
+            v_base = lost_s = 0.0
+            pid_integ = pid_d = pid_e_prev = 0.0
+            pid_have_prev = False
+            i_l = e_prev_l = i_r = e_prev_r = 0.0
+            first = True
+            tel.mode, tel.stop_reason = mode, stop
+            brake = mode != "idle"
 
-        if driving and not self._stop:
-            if line.turn:
-                v_goal = 0.0                                         # right angle / line lost: brake, pivot
-            v_base = self._v_base
-            dv, dv_max = v_goal - v_base, self._dv_max               # base speed ramp, 4.2
-            v_base += dv_max if dv > dv_max else (-dv_max if dv < -dv_max else dv)
-            self._v_base = v_base
-            u = self._pid.step(h, measured)                          # 2.16 / 2.20
-            vt_l, vt_r = v_base - 0.5 * u, v_base + 0.5 * u
-            volt_l, volt_r = self._wheels.volts(vt_l - v_l, vt_r - v_r, vbat)   # 2.15
-            k = self._duty_max / vbat
-            cmd.duty_left, cmd.duty_right, cmd.brake = round(volt_l * k), round(volt_r * k), False
-            if v_base == 0.0 and mode == "fast" and odo.s >= self._s_stop:
-                self._stop = "map_end"
-        else:
-            u = vt_l = vt_r = 0.0
-            if self._stop:
-                self._v_base = 0.0
-            cmd.duty_left = cmd.duty_right = 0
-            cmd.brake = mode != "idle"
+            while True:
+                # ------------------------------------------------------ line position, 2.1–2.4
+                p = normalise(frame.adc)                              # 2.1, 2.2
+                ranked = sorted_(p)
+                pmin = ranked[0]
+                if pmin >= thr:                                       # line lost
+                    found = crossing = measured = False
+                    if not turn:
+                        turn = 1 if h_line > h_quarter else (-1 if h_line < -h_quarter else 0)
+                    h = turn * h_edge if turn else h_line
+                else:
+                    found = True
+                    k = lo = hi = p.index(pmin)
+                    while lo > 0 and p[lo - 1] < thr:
+                        lo -= 1
+                    while hi < n1 and p[hi + 1] < thr:
+                        hi += 1
+                    if hi - lo < n1 and ranked[hi - lo + 1] < thr:   # more line sensors than this run
+                        lo, hi, k = nearest_run(p, thr, h_line / pitch + centre)
+                    if hi - lo >= max_line:                           # wide reading
+                        crossing, measured = True, False
+                        right, left = lo == 0, hi == n1
+                        turn = 0 if right == left else (1 if left else -1)
+                        h = turn * h_edge if turn else h_line
+                    else:                                             # 2.4, edge: virtual p = 1 outside
+                        crossing, measured, turn = False, True, 0
+                        p_prev = p[k - 1] if k > 0 else 1.0
+                        p_next = p[k + 1] if k < n1 else 1.0
+                        den = p_prev - 2.0 * p[k] + p_next
+                        frac = 0.5 * (p_prev - p_next) / den if den > 1e-12 else 0.0
+                        h = h_line = pitch * frac + pitch_k[k]
 
-        tel.mode, tel.stop_reason = mode, self._stop
-        tel.t_s = ((frame.t_us - self._t0_us) & U32) * 1e-6
-        tel.h_m, tel.line_found, tel.crossing = h, found, line.crossing
-        tel.x_m, tel.y_m, tel.theta_rad, tel.s_m = odo.x, odo.y, odo.theta, odo.s
-        tel.line_x_m, tel.line_y_m = self._xl, self._yl
-        tel.v_base_mps, tel.u_line_mps = self._v_base, u
-        tel.v_target_left_mps, tel.v_target_right_mps = vt_l, vt_r
-        tel.v_est_left_mps, tel.v_est_right_mps = v_l, v_r
-        tel.vbat_v = vbat
-        return cmd
+                # ------------------------------------------------------ wheel speeds, 2.14
+                enc = frame.enc_left
+                d_l = ((enc - prev_l + 32768) & 0xFFFF) - 32768     # unwrapped into −32768..32767
+                prev_l = enc
+                cnt_l += d_l
+                old = buf_l[head]
+                buf_l[head] = cnt_l
+                s1_l += m1 * cnt_l - s0_l + old                     # integer sums: exact in any order
+                s0_l += cnt_l - old
+                enc = frame.enc_right
+                d_r = ((enc - prev_r + 32768) & 0xFFFF) - 32768
+                prev_r = enc
+                cnt_r += d_r
+                old = buf_r[head]
+                buf_r[head] = cnt_r
+                s1_r += m1 * cnt_r - s0_r + old
+                s0_r += cnt_r - old
+                head = head + 1 if head < m1 else 0
+                v_l = a_ls * s1_l - b_ls * s0_l
+                v_r = a_ls * s1_r - b_ls * s0_r
 
-    # ------------------------------------------------------------------ laps
-    def _store(self, t_us: int, measured: bool) -> None:
-        """Mapping lap: one map sample — at the start, then after every spacing of travel or turn."""
-        odo = self._odo
-        if self._started:
-            k_r = path_curvature(self._seg_T, self._seg_R)                   # 3.7
-            k_l = self._curv.add(self._xl, self._yl)                         # 3.2–3.5
-        else:
-            self._curv.reset(self._xl, self._yl, odo.theta)
-            k_r = k_l = 0.0
-        self._map.append((t_us - self._t0_us) & U32, odo.x, odo.y, odo.theta, odo.s, k_r,
-                         self._xl, self._yl, self._curv.s, k_l, measured)
-        self._seg_T = self._seg_R = 0.0
-        self._last_s, self._last_theta = odo.s, odo.theta
+                vbat = frame.vbat_adc * vbat_scale
+                if vbat < vbat_min:
+                    vbat = vbat_nominal
 
-    def _fast_speed(self, s: float) -> float:
-        """Fast lap: the profile speed at the travelled distance ``s`` (self-localisation by
-        arc length); past the map's end the mapping speed for the run-out, then 0."""
-        if s < self._s_end:
-            ps, i, last = self._prof_s, self._prof_i, len(self._prof_s) - 1
-            while i < last and ps[i + 1] <= s:
-                i += 1
-            self._prof_i = i
-            return self._prof_v[i]
-        return self.config.mapping_speed_mps if s < self._s_stop else 0.0
+                if driving:
+                    # -------------------------------------------------- odometry, 3.6–3.8
+                    ds_l, ds_r = d_l * mpc, d_r * mpc
+                    T = 0.5 * (ds_r + ds_l)                                          # 3.6
+                    R = (frame.gyro[2] - gyro_bias) * gyro_k if gyro_on else (ds_r - ds_l) / wheel_base
+                    th_prev = theta
+                    theta = th_prev + R                                              # 3.8
+                    cos_t, sin_t = cos(theta), sin(theta)
+                    if midpoint:
+                        mid = th_prev + 0.5 * R
+                        x += T * cos(mid)
+                        y += T * sin(mid)
+                    else:
+                        x += T * cos_t
+                        y += T * sin_t
+                    s_r += T                                                         # s_r of 3.7
+                    if measured:                                                     # line point, 3.9
+                        xl = x + offset * cos_t - h * sin_t
+                        yl = y + offset * sin_t + h * cos_t
+                    if mapping:
+                        seg_T += T
+                        seg_R += R
+                        turned = theta - last_theta
+                        if first or s_r - last_s >= spacing or turned >= angle_step or turned <= -angle_step:
+                            if first:
+                                curv.reset(xl, yl, theta)
+                                k_r = k_l = 0.0
+                            else:
+                                k_r = path_curvature(seg_T, seg_R)                   # 3.7
+                                k_l = curv.add(xl, yl)                               # 3.2–3.5
+                            append_sample((frame.t_us - t0) & u32, x, y, theta, s_r, k_r,
+                                          xl, yl, curv.s, k_l, measured)
+                            seg_T = seg_R = 0.0
+                            last_s, last_theta = s_r, theta
+                        v_goal = v_map
+                    elif not prof_s:
+                        v_goal = 0.0
+                    elif s_r < s_end:                     # self-localisation by arc length
+                        while prof_i < prof_last and prof_s[prof_i + 1] <= s_r:
+                            prof_i += 1
+                        v_goal = prof_v[prof_i]
+                    else:                                 # past the map's end: run-out, then stop
+                        v_goal = v_map if s_r < s_stop else 0.0
+                    if found:
+                        lost_s = 0.0
+                    else:
+                        lost_s += dt
+                        if lost_s > lost_stop and not stop:
+                            tel.stop_reason = stop = "line_lost"
+                    first = False
+                elif calibrating:
+                    # -------------------------------------------------- calibration, 2.3
+                    for i, u in enumerate(frame.adc):
+                        cal_sum[i] += (u_max - u) if invert else u
+                    cal_n += 1
+                    lam = [cal_n / w if w > 0 else 1.0 for w in cal_sum]
+                    C[:], G[:] = normalisation_terms(lam, u_max, invert)
+                    gyro_sum += frame.gyro[2]
+                    gyro_n += 1
+                    gyro_bias = gyro_sum / gyro_n
+
+                if driving and not stop:
+                    if turn:
+                        v_goal = 0.0                      # right angle / line lost: brake, pivot
+                    dv = v_goal - v_base                  # base speed ramp, 4.2
+                    v_base += dv_max if dv > dv_max else (-dv_max if dv < -dv_max else dv)
+                    # -------------------------------------------------- line PID, 2.16 / 2.20
+                    if measured:
+                        if pid_have_prev:
+                            integ = pid_integ + pid_ki_half_dt * (h + pid_e_prev)
+                            pid_integ = pid_i_lim if integ > pid_i_lim else (
+                                -pid_i_lim if integ < -pid_i_lim else integ)
+                            pid_d += pid_alpha * (pid_kd_rate * (h - pid_e_prev) - pid_d)
+                        pid_e_prev = h
+                    else:
+                        pid_d = 0.0
+                    pid_have_prev = measured
+                    u = pid_kp * h + pid_d + pid_integ
+                    u = pid_u_lim if u > pid_u_lim else (-pid_u_lim if u < -pid_u_lim else u)
+                    vt_l, vt_r = v_base - 0.5 * u, v_base + 0.5 * u
+                    # -------------------------------------------------- wheel PI, 2.15 (trapezoid)
+                    e = vt_l - v_l
+                    cand_l = i_l + w_ki_half_dt * (e + e_prev_l)
+                    e_prev_l = e
+                    y_l = w_kp * e + cand_l
+                    e = vt_r - v_r
+                    cand_r = i_r + w_ki_half_dt * (e + e_prev_r)
+                    e_prev_r = e
+                    y_r = w_kp * e + cand_r
+                    # steering priority: the difference up to ±V_bat, the common part what is left
+                    dif = 0.5 * (y_r - y_l)
+                    com = 0.5 * (y_r + y_l)
+                    dif = vbat if dif > vbat else (-vbat if dif < -vbat else dif)
+                    room = vbat - (dif if dif >= 0.0 else -dif)
+                    com = room if com > room else (-room if com < -room else com)
+                    volt_l, volt_r = com - dif, com + dif
+                    # anti-windup: keep the integrator step unless the cut says it winds up
+                    if volt_l < y_l:
+                        if cand_l < i_l:
+                            i_l = cand_l
+                    elif volt_l > y_l:
+                        if cand_l > i_l:
+                            i_l = cand_l
+                    else:
+                        i_l = cand_l
+                    if volt_r < y_r:
+                        if cand_r < i_r:
+                            i_r = cand_r
+                    elif volt_r > y_r:
+                        if cand_r > i_r:
+                            i_r = cand_r
+                    else:
+                        i_r = cand_r
+                    k_duty = duty_max / vbat
+                    cmd.duty_left, cmd.duty_right, cmd.brake = round_(volt_l * k_duty), round_(volt_r * k_duty), False
+                    if v_base == 0.0 and fast and s_r >= s_stop:
+                        tel.stop_reason = stop = "map_end"
+                else:
+                    u = vt_l = vt_r = 0.0
+                    if stop:
+                        v_base = 0.0
+                    cmd.duty_left = cmd.duty_right = 0
+                    cmd.brake = brake
+
+                tel.t_s = ((frame.t_us - t0) & u32) * 1e-6
+                tel.h_m, tel.line_found, tel.crossing = h, found, crossing
+                tel.x_m, tel.y_m, tel.theta_rad, tel.s_m = x, y, theta, s_r
+                tel.line_x_m, tel.line_y_m = xl, yl
+                tel.v_base_mps, tel.u_line_mps = v_base, u
+                tel.v_target_left_mps, tel.v_target_right_mps = vt_l, vt_r
+                tel.v_est_left_mps, tel.v_est_right_mps = v_l, v_r
+                tel.vbat_v = vbat
+                frame = yield cmd
+                if request:
+                    break

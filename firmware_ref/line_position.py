@@ -29,6 +29,9 @@ the line is to the robot's left. What the thesis leaves open (docs/firmware.md):
 
 from __future__ import annotations
 
+from operator import mul, sub
+from typing import Callable
+
 
 def parabola_vertex(p_prev: float, p_k: float, p_next: float, k: int, n: int, pitch: float) -> float:
     """Eq. 2.4, ``h = d·½(p_{k−1} − p_{k+1})/(p_{k−1} − 2p_k + p_{k+1}) + d(k − ½(n+1))``,
@@ -37,6 +40,39 @@ def parabola_vertex(p_prev: float, p_k: float, p_next: float, k: int, n: int, pi
     den = p_prev - 2.0 * p_k + p_next
     frac = 0.5 * (p_prev - p_next) / den if den > 1e-12 else 0.0
     return pitch * frac + pitch * (k - 0.5 * (n - 1))
+
+
+def normalisation_terms(lam: list[float], u_max: int, invert: bool) -> tuple[list[float], list[float]]:
+    """2.1 and 2.2 with λ folded in, ``p_i = C_i − G_i u_i``: for a black line
+    ``p_i = λ_i (u_max − u_i)`` gives ``C_i = u_max λ_i, G_i = λ_i``; for a white line
+    ``p_i = λ_i u_i`` gives ``C_i = 0, G_i = −λ_i``."""
+    c = u_max if invert else 0.0
+    return [c * g for g in lam], [g if invert else -g for g in lam]
+
+
+def normaliser(C: list[float], G: list[float]) -> Callable[[list[int]], list[float]]:
+    """``adc ↦ [C_i − G_i u_i]`` (2.1, 2.2) for fixed ``C``, ``G``: the loop unrolled and the
+    constants bound as local defaults. The same operations in the same order as the
+    comprehension, so bit-identical to it, and about twice as fast in CPython (a list
+    of 10 ADC values each control step; docs/firmware.md, Performance). A reading of
+    the wrong length is a ``ValueError``."""
+    n = len(C)
+    if n != len(G) or n == 0:
+        raise ValueError("normaliser: C and G must be non-empty and of the same length")
+    consts = ", ".join(f"c{i}=C[{i}], g{i}=G[{i}]" for i in range(n))
+    reads = ", ".join(f"u{i}" for i in range(n))
+    terms = ", ".join(f"c{i} - g{i} * u{i}" for i in range(n))
+    source = f"def normalise(adc, *, {consts}):\n    {reads}, = adc\n    return [{terms}]\n"
+    namespace = {"C": list(C), "G": list(G)}
+    exec(compile(source, f"<firmware_ref.line_position.normaliser n={n}>", "exec"), namespace)
+    return namespace["normalise"]
+
+
+def live_normaliser(C: list[float], G: list[float]) -> Callable[[list[int]], list[float]]:
+    """``adc ↦ [C_i − G_i u_i]`` reading ``C`` and ``G`` at every call (while they change: calibration)."""
+    def normalise(adc: list[int]) -> list[float]:
+        return list(map(sub, C, map(mul, G, adc)))
+    return normalise
 
 
 class LineSensor:
@@ -59,8 +95,7 @@ class LineSensor:
 
     def _set_gains(self, lam: list[float]) -> None:
         self.lam = lam
-        c = self.u_max if self.invert else 0.0    # p_i = λ_i (u_max − u_i) = c_i − λ_i u_i, or λ_i u_i
-        self._cl = [(c * g, g if self.invert else -g) for g in lam]
+        self._cl = list(zip(*normalisation_terms(lam, self.u_max, self.invert)))
 
     # ------------------------------------------------------------------ calibration (2.3)
     def start_calibration(self) -> None:
@@ -110,18 +145,21 @@ class LineSensor:
         return self.h
 
     def _nearest_run(self, p: list[float]) -> tuple[int, int, int]:
-        """Of several separate runs of line sensors, the (first, last, minimum) indices of
-        the run whose minimum is nearest the last measured position."""
-        thr, n = self.threshold, self.n
-        last = self.h_line / self.pitch + 0.5 * (n - 1)  # previous position in sensor units
-        best, best_d, i = (0, 0, 0), float("inf"), 0
-        while i < n:
-            if p[i] < thr:
-                lo = i
-                while i + 1 < n and p[i + 1] < thr:
-                    i += 1
-                k = min(range(lo, i + 1), key=p.__getitem__)
-                if abs(k - last) < best_d:
-                    best, best_d = (lo, i, k), abs(k - last)
-            i += 1
-        return best
+        return nearest_run(p, self.threshold, self.h_line / self.pitch + 0.5 * (self.n - 1))
+
+
+def nearest_run(p: list[float], thr: float, last: float) -> tuple[int, int, int]:
+    """Of several separate runs of line sensors (``p < thr``), the (first, last, minimum)
+    indices of the run whose minimum is nearest ``last`` (the previous position, in sensor units)."""
+    n = len(p)
+    best, best_d, i = (0, 0, 0), float("inf"), 0
+    while i < n:
+        if p[i] < thr:
+            lo = i
+            while i + 1 < n and p[i + 1] < thr:
+                i += 1
+            k = min(range(lo, i + 1), key=p.__getitem__)
+            if abs(k - last) < best_d:
+                best, best_d = (lo, i, k), abs(k - last)
+        i += 1
+    return best

@@ -42,11 +42,24 @@ def run_plan(plan: RunPlan, recording: Path | None = None) -> RunReport:
     """Execute one plan, judge it, and write its ``.rrd`` when a path is given."""
     outcome = execute(plan)
     verdicts, metrics, _ = judge(outcome)
+    report = RunReport(outcome, verdicts, metrics, run_record(outcome, verdicts, metrics, None), None)
     if recording is not None:
-        from hil.recording import write_recording
+        record_run(report, recording)
+    return report
 
-        write_recording(outcome, evaluate(outcome), verdicts, recording)
-    return RunReport(outcome, verdicts, metrics, run_record(outcome, verdicts, metrics, recording), recording)
+
+def record_run(report: RunReport, path: Path) -> Path:
+    """Write the ``.rrd`` of a judged run and note its path in the report and its record.
+
+    Separate from :func:`run_plan` so that a caller can keep a run's record before
+    the (slower) recording is written, e.g. when Ctrl-C lands during the write.
+    """
+    from hil.recording import write_recording
+
+    path = write_recording(report.outcome, evaluate(report.outcome), report.verdicts, Path(path))
+    report.recording = path
+    report.record["recording"] = str(path)
+    return path
 
 
 def with_track(loaded: LoadedScenario, track_file: Path) -> LoadedScenario:

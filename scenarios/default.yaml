@@ -1,7 +1,7 @@
 # yaml-language-server: $schema=../hil/schema/scenario.schema.json
 #
-# The default scenario: the thesis robot on a thesis-like closed course of 8.87 m
-# (straights, arcs of 100–400 mm radius, two zero-radius right angles, four S-bends).
+# The default scenario: the thesis robot on a thesis-like closed course of 9.43 m
+# (straights, arcs of 150–400 mm radius, two zero-radius right angles, four S-bends).
 # The loop runs counter-clockwise; its turns add up to exactly +360° and every
 # piece is a multiple of 90° or a ±45° S-bend mirrored on the other leg, so it
 # closes exactly on its start point.
@@ -28,7 +28,7 @@ track:
     - straight: {length_mm: 300}
     - arc: {radius_mm: 150, angle_deg: -90}    # S-bend 2
     - arc: {radius_mm: 150, angle_deg: 90}
-    - straight: {length_mm: 400}
+    - straight: {length_mm: 700}               # l = 200 mm settles after the R = 150 mm S-bend
     - corner: left                             # right angle 1
     # top leg, westbound
     - straight: {length_mm: 800}
@@ -40,7 +40,7 @@ track:
     - straight: {length_mm: 1200}
     - corner: left                             # right angle 2
     # left side, southbound, and back to the start
-    - straight: {length_mm: 800}
+    - straight: {length_mm: 1100}
     - arc: {radius_mm: 200, angle_deg: 90}
     - straight: {length_mm: 400}
 

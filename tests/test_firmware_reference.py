@@ -85,11 +85,11 @@ def test_contract():
 
 def test_calibration_lambda_and_gyro_bias():
     fw, plant = calibrated()
-    assert fw._line.lam == pytest.approx([1.0 / (4095 - WHITE)] * 10)
-    assert fw._gyro_bias == pytest.approx(57.0)
+    assert fw._state["lam"] == pytest.approx([1.0 / (4095 - WHITE)] * 10)
+    assert fw._state["gyro_bias"] == pytest.approx(57.0)
     plant.line(False)
     fw.step(plant.frame)
-    assert fw._line.p == pytest.approx([1.0] * 10)
+    assert fw._state["p"] == pytest.approx([1.0] * 10)
 
 
 def test_command_path_duty_is_voltage_over_measured_battery():

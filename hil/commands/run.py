@@ -7,9 +7,10 @@ import sys
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
-from hil.api import RunReport, run_plan, with_track
+from hil.api import RunReport, record_run, run_plan, with_track
 from hil.errors import HilError
 from hil.results import write_results
 from hil.runner import RunPlan, expand_runs
@@ -54,6 +55,8 @@ def plans_from_args(args) -> list[RunPlan]:
         lo, hi = loaded.scenario.robot.rail_mm
         if not lo <= args.offset <= hi:
             raise HilError(f"--offset: {args.offset:g} mm is outside the bar's rail [{lo:g}, {hi:g}] mm")
+    if args.seed is not None and args.seed < 0:
+        raise HilError(f"--seed: {args.seed} is negative (seeds are integers ≥ 0)")
     seeds = [args.seed] if args.seed is not None else None
     return expand_runs(loaded, args.target, offsets, seeds)
 
@@ -61,7 +64,8 @@ def plans_from_args(args) -> list[RunPlan]:
 def verdict_table(report: RunReport) -> Table:
     plan, outcome = report.outcome.plan, report.outcome
     status = "PASS" if report.passed else "FAIL"
-    table = Table(title=f"{plan.label}  {status}  ({outcome.identity.name} {outcome.identity.version})",
+    # escape: the label's "[l=125mm,seed=1,ref]" is not rich markup
+    table = Table(title=escape(f"{plan.label}  {status}  ({outcome.identity.name} {outcome.identity.version})"),
                   title_justify="left")
     table.add_column("spec", no_wrap=True)
     for col in ("value", "limit", "where", "verdict"):
@@ -84,13 +88,15 @@ def main(args) -> int:
     try:
         for plan in plans:
             rec = None if args.no_rerun else recording_path(plan, args.rerun, len(plans) > 1)
-            report = run_plan(plan, rec)
+            report = run_plan(plan)
             reports.append(report)
-            records.append(report.record)
+            records.append(report.record)  # before the recording: Ctrl-C while writing it keeps the run
+            if rec is not None:
+                record_run(report, rec)
             console.print(verdict_table(report))
             timing = report.record["timing"]
             console.print(f"  {timing['steps']} steps, {timing['sim_time_s']:.2f} s simulated in "
-                          f"{timing['wall_time_s']:.2f} s wall" + (f", recording {rec}" if rec else ""))
+                          f"{timing['wall_time_s']:.2f} s wall" + (escape(f", recording {rec}") if rec else ""))
             if report.outcome.interrupted:
                 raise KeyboardInterrupt
         complete = True

@@ -2,9 +2,11 @@
 #
 # Thesis experiment 5.2: seven offsets × seven mapping runs on the default track.
 # Mapping error (equal line length) rises with the offset; shape error per offset.
-# The plant's wheel base is 1 % larger than the firmware believes (a systematic
-# error, as on a real robot), so orientation errors build up in the turns and are
-# amplified by l (eq. 3.24).
+# The gearboxes have 2° of backlash (the thesis saw gear play on reversals): the
+# wheel-speed loop rattles in the play, the encoder-side heading wobbles by a few
+# mrad, and the line point (3.9) wobbles by l·Δθ — the orientation error amplified
+# by the offset (eq. 3.24). The wobble lengthens the mapped line, most in the
+# corners, so points of equal line length drift apart along the lap (Fig. 5.4/5.5).
 schema_version: 1
 name: thesis-offset-sweep
 description: Offsets 50–200 mm × 7 seeds, mapping lap on the default track (thesis 5.2).

@@ -1,0 +1,311 @@
+"""``hil run`` end to end, as a user runs it: a subprocess, its exit code, its table, its JSON.
+
+The scenarios under ``tests/data/e2e/`` are a 1.7 m open course (a mapping lap of
+~3.5 s simulated, ~0.2 s wall), so every run here is short.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+DATA = Path(__file__).parent / "data" / "e2e"
+SHORT = DATA / "short.yaml"          # passes, one run (l = 125 mm, seed 1)
+FAIL = DATA / "short-fail.yaml"      # mapping_error.max_mean_mm = 0.001: fails
+BOTH = DATA / "short-both.yaml"      # offsets [100, 150] × seeds 2, mapping + fast lap
+PLACED = DATA / "points-placed.yaml"  # the short course placed at (3 m, -2 m) heading north
+TIMEOUT_S = 120
+
+RUN_FIELDS = {"scenario", "scenario_file", "target", "firmware", "seed", "offset_mm", "completed", "passed",
+              "laps", "specs", "metrics", "timing", "recording"}
+SPEC_FIELDS = {"name", "measurement", "passed", "value", "limit", "unit", "where_s_m", "where_t_s"}
+LAP_FIELDS = {"phase", "completed", "stop_reason", "time_s", "steps"}
+METRIC_FIELDS = {"lap_time_s", "mapping_time_s", "mapping_error_mean_mm", "mapping_error_max_mm",
+                 "shape_error_mean_mm", "map_length_error_pct", "max_lateral_error_mm", "max_lateral_accel_mps2"}
+TIMING_FIELDS = {"sim_time_s", "wall_time_s", "steps", "real_time_factor"}
+
+
+def hil(*args, cwd: Path) -> subprocess.CompletedProcess:
+    """``python -m hil.cli ARGS`` in ``cwd`` (so that default output paths land in a tmp folder)."""
+    env = dict(os.environ, COLUMNS="200")
+    return subprocess.run([sys.executable, "-m", "hil.cli", *map(str, args)], cwd=cwd, capture_output=True,
+                          text=True, timeout=TIMEOUT_S, env=env)
+
+
+def read_json(path: Path) -> dict:
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+# --------------------------------------------------------------------------- verdict table, exit codes
+def test_passing_scenario_prints_the_table_and_exits_0(tmp_path):
+    r = hil("run", SHORT, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "short[l=125mm,seed=1,ref]  PASS" in r.stdout
+    for row in ("mapping_error.mean_mm", "mapping_error.max_mm", "shape_error.mean_mm", "map_length_error.pct",
+                "stays_on_line.max_lateral_mm"):
+        line = next(line for line in r.stdout.splitlines() if row in line)
+        assert "PASS" in line and "≤" in line, line
+    assert "FAIL" not in r.stdout
+    assert "steps" in r.stdout and "simulated in" in r.stdout
+    assert r.stderr == ""
+
+
+def test_the_installed_console_script_is_the_same_command(tmp_path):
+    script = Path(sys.executable).parent / "hil"
+    if not script.exists():
+        pytest.skip("console script not installed beside the interpreter")
+    r = subprocess.run([str(script), "run", str(SHORT), "--no-rerun"], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=TIMEOUT_S)
+    assert r.returncode == 0, r.stderr
+    assert "PASS" in r.stdout
+
+
+def test_failing_spec_exits_1_and_the_table_says_fail(tmp_path):
+    r = hil("run", FAIL, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 1, r.stderr
+    assert "short-fail[l=125mm,seed=1,ref]  FAIL" in r.stdout
+    line = next(line for line in r.stdout.splitlines() if "mapping_error.mean_mm" in line)
+    assert "FAIL" in line and "≤ 0.001 mm" in line
+    # the other specs of the same run still pass
+    assert "PASS" in next(line for line in r.stdout.splitlines() if "mapping_error.max_mm" in line)
+    assert "Traceback" not in r.stderr
+
+
+def _file(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _bad_points(tmp_path: Path) -> Path:
+    return _file(tmp_path / "bad.csv", "x_mm,y_mm\n0,0\n100,abc\n200,0\n")
+
+
+BAD_INPUT = {
+    "missing scenario": (lambda tmp: ["run", tmp / "nowhere.yaml"], "nowhere.yaml"),
+    "malformed scenario": (lambda tmp: ["run", Path(__file__).parent / "data" / "bad" / "yaml_syntax.yaml"],
+                           "YAML syntax error"),
+    "base file": (lambda tmp: ["run", Path(__file__).parents[1] / "scenarios" / "base" / "thesis-robot.yaml"],
+                  "base file"),
+    "scenario is a folder": (lambda tmp: ["run", tmp], "cannot read"),
+    "unknown target": (lambda tmp: ["run", SHORT, "--target", "nope"], "unknown target 'nope'"),
+    "ref with options": (lambda tmp: ["run", SHORT, "--target", "ref:fast"], "takes no options"),
+    "offset above the rail": (lambda tmp: ["run", SHORT, "--offset", "500"], "outside the bar's rail"),
+    "offset below the rail": (lambda tmp: ["run", SHORT, "--offset", "-5"], "outside the bar's rail"),
+    "offset nan": (lambda tmp: ["run", SHORT, "--offset", "nan"], "--offset"),
+    "track missing": (lambda tmp: ["run", SHORT, "--track", tmp / "nowhere.tsv"], "no such file"),
+    "track bad point file": (lambda tmp: ["run", SHORT, "--track", _bad_points(tmp)], "bad.csv:3"),
+    "track unknown kind": (lambda tmp: ["run", SHORT, "--track", _file(tmp / "track.json", "{}")],
+                           "neither a scenario"),
+    "seed not a number": (lambda tmp: ["run", SHORT, "--seed", "abc"], "invalid int value: 'abc'"),
+    "seed negative": (lambda tmp: ["run", SHORT, "--seed", "-1"], "--seed"),
+    "offset not a number": (lambda tmp: ["run", SHORT, "--offset", "wide"], "invalid float value"),
+    "rerun and no-rerun": (lambda tmp: ["run", SHORT, "--rerun", tmp / "x.rrd", "--no-rerun"], "not allowed"),
+}
+
+
+@pytest.mark.parametrize("case", BAD_INPUT, ids=list(BAD_INPUT))
+def test_bad_input_exits_2_with_a_one_line_message(tmp_path, case):
+    make_args, expected = BAD_INPUT[case]
+    args = make_args(tmp_path)
+    if "--rerun" not in args:
+        args.append("--no-rerun")
+    r = hil(*args, cwd=tmp_path)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert "Traceback" not in r.stderr and "Traceback" not in r.stdout
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith(("hil: error:", "hil run: error:")), lines[0]
+    assert expected in lines[0]
+    assert "PASS" not in r.stdout and not (tmp_path / "out").exists()
+
+
+def test_bad_input_writes_no_results_file(tmp_path):
+    out = tmp_path / "results.json"
+    r = hil("run", SHORT, "--offset", "999", "--json", out, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 2
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_no_scenario_argument_exits_2_with_one_line(tmp_path):
+    r = hil("run", cwd=tmp_path)
+    assert r.returncode == 2
+    assert r.stderr.strip() == "hil run: error: the following arguments are required: scenario"
+
+
+# --------------------------------------------------------------------------- --json
+def _check_run(run: dict) -> None:
+    assert RUN_FIELDS <= set(run), RUN_FIELDS - set(run)
+    assert set(run["firmware"]) == {"name", "version", "build_id"}
+    assert all(isinstance(run["firmware"][k], str) and run["firmware"][k] for k in run["firmware"])
+    assert isinstance(run["seed"], int) and isinstance(run["offset_mm"], float)
+    assert isinstance(run["completed"], bool) and isinstance(run["passed"], bool)
+    assert run["laps"] and all(set(lap) == LAP_FIELDS for lap in run["laps"])
+    for lap in run["laps"]:
+        assert lap["phase"] in ("mapping", "fast")
+        assert lap["stop_reason"] in ("lap_done", "off_line", "time_limit", "interrupted")
+        assert lap["time_s"] > 0 and lap["steps"] > 0
+    assert run["specs"]
+    for spec in run["specs"]:
+        assert set(spec) == SPEC_FIELDS, spec
+        assert isinstance(spec["passed"], bool) and isinstance(spec["value"], float)
+        assert isinstance(spec["limit"], float) and isinstance(spec["unit"], str)
+        assert spec["where_s_m"] is None or isinstance(spec["where_s_m"], float)
+        assert spec["where_t_s"] is None or isinstance(spec["where_t_s"], float)
+    assert METRIC_FIELDS <= set(run["metrics"]), METRIC_FIELDS - set(run["metrics"])
+    assert set(run["timing"]) == TIMING_FIELDS
+    timing = run["timing"]
+    assert isinstance(timing["steps"], int) and timing["steps"] >= sum(lap["steps"] for lap in run["laps"])
+    assert timing["sim_time_s"] > 0 and timing["wall_time_s"] > 0 and timing["real_time_factor"] > 0
+    assert math.isclose(timing["real_time_factor"], timing["sim_time_s"] / timing["wall_time_s"])
+    assert run["passed"] == (run["completed"] and all(s["passed"] for s in run["specs"]))
+
+
+def test_json_has_every_documented_field_and_one_run_per_offset_and_seed(tmp_path):
+    out = tmp_path / "deep" / "results.json"
+    r = hil("run", BOTH, "--json", out, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    doc = read_json(out)
+    assert set(doc) == {"format_version", "complete", "runs"}
+    assert doc["format_version"] == 1 and doc["complete"] is True
+    runs = doc["runs"]
+    assert [(run["offset_mm"], run["seed"]) for run in runs] == [(100.0, 1), (100.0, 2), (150.0, 1), (150.0, 2)]
+    for run in runs:
+        _check_run(run)
+        assert run["scenario"] == "short-both" and run["target"] == "ref"
+        assert Path(run["scenario_file"]).resolve() == BOTH.resolve()
+        assert run["completed"] and run["passed"] and run["recording"] is None
+        assert [lap["phase"] for lap in run["laps"]] == ["mapping", "fast"]
+        m = run["metrics"]
+        assert math.isclose(m["lap_time_s"], run["laps"][1]["time_s"])
+        assert math.isclose(m["mapping_time_s"], run["laps"][0]["time_s"])
+        assert 0 < m["mapping_error_mean_mm"] <= m["mapping_error_max_mm"] < 50
+        assert 0 <= m["shape_error_mean_mm"] < 10 and 0 <= m["map_length_error_pct"] < 3
+        assert 0 < m["max_lateral_error_mm"] < 63.5
+        names = {(s["name"], s["measurement"]) for s in run["specs"]}
+        assert {("mapping_error", "mean_mm"), ("lap_time", "s"), ("velocity_profile", "corner_ratio")} <= names
+        spec = {(s["name"], s["measurement"]): s for s in run["specs"]}
+        assert math.isclose(spec["mapping_error", "mean_mm"]["value"], m["mapping_error_mean_mm"])
+        assert spec["mapping_error", "max_mm"]["where_s_m"] is not None
+    # the printed tables agree with the file: one PASS table per run
+    assert r.stdout.count("short-both[") == 4
+    assert len({json.dumps(run["metrics"], sort_keys=True) for run in runs}) == 4  # every run is its own
+
+
+def test_offset_and_seed_pick_one_run(tmp_path):
+    out = tmp_path / "one.json"
+    r = hil("run", BOTH, "--offset", "150", "--seed", "2", "--json", out, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    [run] = read_json(out)["runs"]
+    assert (run["offset_mm"], run["seed"]) == (150.0, 2)
+    assert r.stdout.count("short-both[") == 1 and "short-both[l=150mm,seed=2,ref]" in r.stdout
+
+
+def test_offset_alone_keeps_the_scenario_seeds_and_any_offset_on_the_rail_runs(tmp_path):
+    out = tmp_path / "r.json"
+    r = hil("run", BOTH, "--offset", "80", "--json", out, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert [(run["offset_mm"], run["seed"]) for run in read_json(out)["runs"]] == [(80.0, 1), (80.0, 2)]
+
+
+def test_failing_run_is_in_the_json_with_its_failing_verdict(tmp_path):
+    out = tmp_path / "r.json"
+    r = hil("run", FAIL, "--json", out, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 1
+    doc = read_json(out)
+    assert doc["complete"] is True
+    [run] = doc["runs"]
+    _check_run(run)
+    assert run["completed"] is True and run["passed"] is False
+    [failed] = [s for s in run["specs"] if not s["passed"]]
+    assert (failed["name"], failed["measurement"], failed["limit"]) == ("mapping_error", "mean_mm", 0.001)
+    assert failed["value"] > failed["limit"]
+
+
+def test_json_overwrites_an_old_file_and_leaves_no_temporary_files(tmp_path):
+    out = tmp_path / "r.json"
+    out.write_text("old, not json")
+    r = hil("run", SHORT, "--json", out, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 0
+    assert read_json(out)["complete"] is True
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
+
+
+# --------------------------------------------------------------------------- --track
+def _points_csv(path: Path) -> float:
+    """A 0.8 m straight east then a 90° left arc of R = 400 mm, from the origin; returns its length (m)."""
+    rows = ["x_mm,y_mm"] + [f"{x:.1f},0.0" for x in range(0, 800, 10)]
+    for k in range(0, 91):
+        a = math.radians(k)
+        rows.append(f"{800 + 400 * math.sin(a):.3f},{400 - 400 * math.cos(a):.3f}")
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    return 0.8 + 0.4 * math.pi / 2
+
+
+def test_track_point_file_replaces_the_track_and_the_start_follows_it(tmp_path):
+    points = tmp_path / "points.csv"
+    length = _points_csv(points)
+    own = tmp_path / "own.json"
+    assert hil("run", PLACED, "--json", own, "--no-rerun", cwd=tmp_path).returncode == 0
+    out = tmp_path / "r.json"
+    r = hil("run", PLACED, "--track", points, "--json", out, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    [run] = read_json(out)["runs"]
+    [own_run] = read_json(own)["runs"]
+    # the run drove the new course from its own start (a start pose left at the scenario's
+    # placement, 3.6 m away, would stop at once off the line)
+    assert run["completed"] and run["laps"][0]["stop_reason"] == "lap_done"
+    speed = 0.5
+    assert run["laps"][0]["time_s"] == pytest.approx(length / speed, rel=0.1)
+    assert own_run["laps"][0]["time_s"] == pytest.approx(1.7 / speed, rel=0.1)
+    assert run["metrics"]["mapping_error_mean_mm"] < 50
+
+
+def test_track_from_another_scenario_file(tmp_path):
+    out = tmp_path / "r.json"
+    r = hil("run", SHORT, "--track", PLACED, "--json", out, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    [run] = read_json(out)["runs"]
+    assert run["scenario"] == "short" and run["completed"]
+
+
+def test_with_track_moves_the_start_pose_to_the_new_track(tmp_path):
+    from hil.api import with_track
+    from hil.runner import robot_start_pose
+    from hil.scenario_loader import load_scenario
+
+    points = tmp_path / "points.csv"
+    length = _points_csv(points)
+    loaded = load_scenario(PLACED)
+    assert loaded.track.start_pose() == pytest.approx((3.0, -2.0, math.pi / 2))
+    swapped = with_track(loaded, points)
+    assert swapped.track.start_pose() == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
+    assert swapped.track.length_m == pytest.approx(length, rel=1e-3)
+    assert robot_start_pose(swapped.track, 0.125) == pytest.approx((-0.125, 0.0, 0.0), abs=1e-9)
+    assert swapped.scenario.track.file is not None and swapped.scenario.track.segments is None
+    assert swapped.scenario.robot == loaded.scenario.robot  # only the track changes
+    assert loaded.track.start_pose() == pytest.approx((3.0, -2.0, math.pi / 2))  # the original is untouched
+
+
+# --------------------------------------------------------------------------- determinism
+def _metrics_of(tmp_path: Path, name: str, *args) -> dict:
+    out = tmp_path / f"{name}.json"
+    r = hil("run", BOTH, "--offset", "100", *args, "--json", out, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    [run] = read_json(out)["runs"]
+    return {k: run[k] for k in ("metrics", "specs", "laps", "completed", "passed")} | {
+        "steps": run["timing"]["steps"], "sim_time_s": run["timing"]["sim_time_s"]}
+
+
+def test_same_seed_in_two_processes_gives_identical_results_and_another_seed_differs(tmp_path):
+    a = _metrics_of(tmp_path, "a", "--seed", "5")
+    b = _metrics_of(tmp_path, "b", "--seed", "5")
+    c = _metrics_of(tmp_path, "c", "--seed", "6")
+    assert a == b  # exactly, every float
+    assert a["metrics"] != c["metrics"]
+    assert a["metrics"]["mapping_error_mean_mm"] != c["metrics"]["mapping_error_mean_mm"]
