@@ -22,8 +22,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from bisect import bisect_left, bisect_right
 from functools import cached_property
-from math import atan2
+from math import atan2, floor, hypot
 from pathlib import Path
 
 import numpy as np
@@ -627,15 +628,63 @@ def _edge_clearance(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
     return best
 
 
-def _arc_runs(pc: _Pieces) -> list[tuple | None]:
-    """Per piece, its sampled arc's polar lookup ``(cx, cy, a0, sign, 1/δ, first, count)``, or None.
+def _lines(records: list[tuple], nxt: list[int]) -> list[tuple]:
+    """Per piece, the *line* it belongs to: the run of consecutive collinear pieces with its clearances.
+
+    Straights are cut into pieces of at most :data:`MAX_PIECE_M` (so that a crossing spoils
+    the clearance of few of them); a run of such pieces that join without a turn, with
+    equal clearances and arc length per metre, certifies a point exactly as its pieces
+    together do, and its region is convex too: one fast test for a bar across a cut. A
+    line record is a piece record (start, direction, length and end slopes of the run,
+    index of its first piece) with one more field, the start of each piece along it.
+    """
+    lines: list[tuple] = []
+    n = len(records)
+    j = 0
+    while j < n:
+        first = records[j]
+        ax, ay, ux, uy, _, ta, _, wl, wr, s0, sk, _ = first
+        k = j
+        while k + 1 < n and nxt[k] == k + 1 and abs(records[k][6]) < 1e-12:
+            _, _, _, _, _, _, _, wl2, wr2, _, sk2, _ = records[k + 1]
+            if wl2 != wl or wr2 != wr or abs(sk2 - sk) > 1e-12 * sk:
+                break
+            k += 1
+        if k == j:
+            line = first + ([0.0],)
+        else:
+            last = records[k]
+            bx, by = last[0] + last[2] * last[4], last[1] + last[3] * last[4]
+            starts = [(r[0] - ax) * ux + (r[1] - ay) * uy for r in records[j:k + 1]]
+            starts[0] = 0.0
+            line = (ax, ay, ux, uy, (bx - ax) * ux + (by - ay) * uy, ta, last[6], wl, wr, s0, sk, j, starts)
+        lines += [line] * (k + 1 - j)
+        j = k + 1
+    return lines
+
+
+def _arc_runs(pc: _Pieces, records: list[tuple], vertices: list[tuple | None]) -> list[tuple | None]:
+    """Per piece, the polar lookup of the sampled arc it belongs to, or None.
 
     The chords of an arc sampled at equal angles form a regular polygon: the bisectors
-    at its inner vertices all pass through the arc's centre, so the piece whose wedge
-    holds a point is ``⌊(polar angle − a0)/δ⌋`` from the run's first piece. A run is a
-    string of consecutive pieces (three or more) whose two end bisectors meet at the
-    same centre. The cursor only takes the lookup's answer as a candidate and tests it
-    like any hint, so an irregular run costs time, never exactness.
+    at its inner vertices all pass through the arc's centre C, so the chord whose
+    bisector wedge holds a point is ``⌊(polar angle about C − a0)/δ⌋`` chords from the
+    run's first one (a0 the polar angle of its start), δ being the chords' common central
+    angle. A run is a string of
+    three or more consecutive pieces whose end bisectors meet at one centre (to 1e-10
+    of the radius), with equal lengths and central angles (to 1e-10): the arcs of
+    segment courses (all but their first and last chord, whose outer bisector is not
+    radial); point files rarely have one. The lookup is the tuple
+    ``(cx, cy, cos μ, sin μ, ±1/δ, count/2, count, chords, L, w_left, w_right, s_per_m, first, verts,
+    v_clear, side, before, after)``, in the frame about C turned to the run's middle direction μ
+    (where the run's polar angles do not wrap): a point at ``d`` in that frame lies in chord
+    ``⌊atan2(d_y, d_x)·(±1/δ) + count/2⌋``, the sign following the turn so that chords count
+    along the course; ``chords[m] = (ux, uy, K, T, s0)`` gives chord m's frame (``t = d·u + T``
+    along it, ``h = u × d + K`` to its left), ``verts[m] = (vx, vy, s)`` the vertex starting
+    chord m (``verts[count]`` ends the run). L, the strip and vertex clearances (the run's
+    smallest), the arc length per chord metre and the lateral sign outside the turn are the
+    run's; ``before`` and ``after`` the records of the pieces on either side, the arc's end
+    chords: these get the run's lookup too (the cursor then tests them as ordinary pieces).
     """
     n = len(pc)
     runs: list[tuple | None] = [None] * n
@@ -644,25 +693,52 @@ def _arc_runs(pc: _Pieces) -> list[tuple | None]:
     with np.errstate(divide="ignore", invalid="ignore"):
         hc = np.where(ok, pc.length / (ta + tb), 0.0)  # the bisectors meet at (t, h) = (hc·ta, hc), piece frame
     centre = pc.a + (hc * ta)[:, None] * pc.u + hc[:, None] * np.column_stack([-pc.u[:, 1], pc.u[:, 0]])
-    radius = np.abs(hc)
-    same = ok[:-1] & ok[1:] & (np.hypot(*(centre[1:] - centre[:-1]).T) <= 1e-9 + 1e-6 * radius[:-1]) & \
-        (np.sign(ta[:-1]) == np.sign(ta[1:]))
+    same = ok[:-1] & ok[1:] & (np.sign(ta[:-1]) == np.sign(ta[1:])) & \
+        (np.hypot(*(centre[1:] - centre[:-1]).T) <= 1e-10 * np.abs(hc[:-1]))
     j = 0
     while j < n:
         k = j
         while k < n - 1 and same[k]:
             k += 1
-        if k - j >= 2:  # pieces j..k
-            c = centre[j:k + 1].mean(axis=0)
-            ra, rb = pc.a[j:k + 1] - c, pc.b[j:k + 1] - c
-            steps = np.abs(np.arctan2(ra[:, 0] * rb[:, 1] - ra[:, 1] * rb[:, 0], (ra * rb).sum(axis=1)))
-            extent = float(steps.sum())
-            if extent < 2.0 * math.pi - 1e-9:
-                run = (float(c[0]), float(c[1]), math.atan2(ra[0, 1], ra[0, 0]), 1.0 if ta[j] > 0.0 else -1.0,
-                       (k + 1 - j) / extent, j, k + 1 - j)
+        before, after = int(pc.prev[j]), int(pc.next[k])
+        if k - j >= 2 and before >= 0 and after >= 0:  # pieces j..k
+            run = _arc_run(records, vertices, j, k + 1, before, after, centre[j:k + 1].mean(axis=0).tolist(),
+                           1.0 if ta[j] > 0.0 else -1.0)
+            if run is not None:
                 runs[j:k + 1] = [run] * (k + 1 - j)
+                for e in (before, after):  # the arc's end chords: their own tests, but the arc's lookup
+                    if runs[e] is None and abs(records[e][4] - run[8]) <= 1e-10 * run[8]:
+                        runs[e] = run
         j = k + 1
     return runs
+
+
+def _arc_run(records: list[tuple], vertices: list[tuple | None], first: int, stop: int, before: int, after: int,
+             centre: list[float], sign: float) -> tuple | None:
+    """The lookup of :func:`_arc_runs` for the chords ``first..stop-1`` about ``centre`` (None if irregular)."""
+    cx, cy = centre
+    chords = records[first:stop]
+    ends = [vertices[before]] + vertices[first:stop]  # the vertex records at each chord's start, and the last end
+    if any(v is None for v in ends):
+        return None
+    steps, rows = [], []
+    for ax, ay, ux, uy, length, _, _, _, _, s0, _, _ in chords:
+        bx, by = ax + ux * length, ay + uy * length
+        ra, rb = (ax - cx, ay - cy), (bx - cx, by - cy)
+        steps.append(abs(math.atan2(ra[0] * rb[1] - ra[1] * rb[0], ra[0] * rb[0] + ra[1] * rb[1])))
+        rows.append((ux, uy, (cy - ay) * ux - (cx - ax) * uy, (cx - ax) * ux + (cy - ay) * uy, s0))
+    delta = sum(steps) / len(steps)
+    lengths = [c[4] for c in chords]
+    if max(steps) - min(steps) > 1e-10 * delta or max(lengths) - min(lengths) > 1e-10 * lengths[0] or \
+            delta * len(steps) >= 2.0 * math.pi:
+        return None
+    mid = math.atan2(chords[0][1] - cy, chords[0][0] - cx) + sign * delta * len(chords) / 2.0
+    cm, sm = math.cos(mid), math.sin(mid)  # the frame about C turned to the run's middle: no wrap of its angles
+    rows = [(ux * cm + uy * sm, uy * cm - ux * sm, kh, kt, s0) for ux, uy, kh, kt, s0 in rows]
+    verts = [((v[0] - cx) * cm + (v[1] - cy) * sm, (v[1] - cy) * cm - (v[0] - cx) * sm, v[7]) for v in ends]
+    return (cx, cy, cm, sm, sign / delta, len(chords) / 2.0, len(chords), rows, min(lengths),
+            min(c[7] for c in chords), min(c[8] for c in chords), min(c[10] for c in chords), first, verts,
+            min(v[6] for v in ends), -sign, records[before], records[after])
 
 
 # --------------------------------------------------------------------------- the cursor (pure Python)
@@ -695,7 +771,8 @@ class _Index:
         self.x0, self.y0, self.x1, self.y1 = float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
         self.ox, self.oy = self.x0 - CELL_M, self.y0 - CELL_M  # every cell index is >= 1
         self.grid = self._grid(pc)
-        self.arcs = _arc_runs(pc)
+        self.arcs = _arc_runs(pc, self.records, self.vertices)
+        self.lines = _lines(self.records, self.next)
 
     def _grid(self, pc: _Pieces) -> dict[int, tuple]:
         reach = self.reach
@@ -833,13 +910,19 @@ class TrackCursor:
     polyline. ``nearest_many`` takes its points in order, each starting from the piece
     of the one before, and keeps its own hint (the piece of its first point) apart
     from ``nearest``'s, so a bar query and a bar-centre query do not disturb each other.
+    ``nearest_bar`` is the per-step query of a sensor bar (its centre and its collinear
+    sensors at once), with a hint of its own: the World's.
     """
 
-    __slots__ = ("_index", "_hint", "_hint_many", "reach_m")
+    __slots__ = ("_index", "_hint", "_hint_many", "_hint_bar", "_arcs", "_records", "_lines", "_locate", "_next",
+                 "_prev", "reach_m")
 
     def __init__(self, index: _Index) -> None:
         self._index = index
         self._hint = self._hint_many = index.records[0]
+        self._hint_bar = index.lines[0]
+        self._arcs, self._records, self._lines, self._locate = index.arcs, index.records, index.lines, index.locate
+        self._next, self._prev = index.next, index.prev
         self.reach_m = index.reach
 
     def nearest(self, x: float, y: float) -> tuple[float, float]:
@@ -876,83 +959,200 @@ class TrackCursor:
                     self._hint_many = piece
 
     def nearest_bar(self, xb: float, yb: float, cos_th: float, sin_th: float, offsets,
-                    out_lateral: list, out_s: list) -> tuple[float, float]:
+                    out_lateral: list, out_s: list, near_m: float = 0.0) -> tuple[float, float, int, int]:
         """The sensor-bar query: :meth:`nearest` of the bar centre and of each sensor.
 
-        The sensors lie on the bar's line, sensor k at ``offsets[k]`` (sorted, + = left)
+        The sensors lie on the bar's line, sensor k at ``offsets[k]`` (ascending, + = left)
         along the left normal ``(−sin θ, cos θ)`` of the heading from the centre
-        ``(xb, yb)``; their (lateral_m, s_m) go to ``out_lateral[k]``, ``out_s[k]``, and the
-        centre's is returned. Each line piece's fast test is a convex region of the plane
-        (a strip trimmed by two bisectors and two clearances, see :meth:`nearest`), so when
-        the hint piece passes it for the two end sensors it holds the whole bar: then every
-        sensor is one multiply-add from the centre's piece coordinates. Otherwise the
-        sensors are taken in order, each starting from the piece of the one before, an
-        arc's chords found by their polar angle (:func:`_arc_runs`), the rest by
-        :meth:`_Index.locate`. Same answers as :meth:`nearest` point by point.
+        ``(xb, yb)``; their (lateral_m, s_m) go to ``out_lateral[k]``, ``out_s[k]``. Returns
+        the centre's ``(lateral_m, s_m)`` and a range ``first, stop`` of sensors holding
+        every sensor nearer than ``near_m`` to the line (a superset: all of them unless
+        it comes for free).
+
+        The fast test of a piece (see :meth:`nearest`) accepts a convex region of the
+        plane, a strip trimmed by two bisectors and two clearances, and so does that of a
+        *line*, a run of collinear pieces with equal clearances (:attr:`_Index.lines`).
+        So when the hint line passes it for the two end sensors it holds the whole bar:
+        then every sensor is one multiply-add from the centre's coordinates along the line.
+        Otherwise the sensors are taken in order: on a sampled arc each by the polar angle
+        of its chord (:func:`_arc_runs`), elsewhere each from the piece of the one before,
+        then :meth:`_Index.locate`. The same answers as :meth:`nearest` point by point,
+        to rounding.
         """
-        ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j = piece = self._hint_many
-        dx = xb - ax
-        dy = yb - ay
-        tc = ux * dx + uy * dy  # the centre in the piece's frame, and the rates per metre of offset
-        hc = ux * dy - uy * dx
-        gt = uy * cos_th - ux * sin_th
-        gh = ux * cos_th + uy * sin_th
-        o = offsets[0]
-        t = tc + o * gt
-        h = hc + o * gh
-        if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
-            o = offsets[-1]
-            t = tc + o * gt
+        line = self._hint_bar
+        arcs = self._arcs
+        arc = arcs[line[11]]
+        if arc is None:
+            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j, starts = line
+            dx = xb - ax
+            dy = yb - ay
+            tc = ux * dx + uy * dy  # the centre in the line's frame, and the rates per metre of offset
+            hc = ux * dy - uy * dx
+            gt = uy * cos_th - ux * sin_th
+            gh = ux * cos_th + uy * sin_th
+            o = offsets[0]
+            t0 = t = tc + o * gt
             h = hc + o * gh
             if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
-                sc = s0 + tc * sk
-                gs = gt * sk
-                k = 0
-                for o in offsets:
-                    out_lateral[k] = hc + o * gh
-                    out_s[k] = sc + o * gs
-                    k += 1
-                self._hint = piece
-                return hc, sc
-        index = self._index
-        arcs, records, locate = index.arcs, index.records, index.locate
-        k = 0
-        for o in offsets:
-            t = tc + o * gt
-            h = hc + o * gh
-            if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
-                out_lateral[k] = h
-                out_s[k] = s0 + t * sk
-            else:
+                o = offsets[-1]
+                t = tc + o * gt
+                h = hc + o * gh
+                if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                    sc = s0 + tc * sk
+                    gs = gt * sk
+                    for k, o in enumerate(offsets):
+                        out_lateral[k] = hc + o * gh
+                        out_s[k] = sc + o * gs
+                    if gh > 0.0:  # |hc + o·gh| < near_m for o in (lo, hi)
+                        lo = (-near_m - hc) / gh
+                        hi = (near_m - hc) / gh
+                    elif gh < 0.0:
+                        lo = (near_m - hc) / gh
+                        hi = (-near_m - hc) / gh
+                    else:
+                        return hc, sc, 0, k + 1
+                    return hc, sc, bisect_left(offsets, lo - 1e-9), bisect_right(offsets, hi + 1e-9)
+            i = bisect_right(starts, t0)  # the line's piece along sensor 0
+            piece = self._records[j + i - 1 if i else j]
+            arc = arcs[piece[11]]
+        else:
+            piece = self._records[line[11]]
+        # Sensor by sensor. On a sampled arc each sensor's chord comes from its polar angle; on a
+        # line each sensor is tested against the line of the one before, and a line that holds the
+        # last sensor too holds all those between (convexity). The rest: the piece a sensor's
+        # coordinates point to, then Index.locate.
+        records, lines, locate, nxt, prv = self._records, self._lines, self._locate, self._next, self._prev
+        n = len(offsets)
+        o_last = offsets[-1]
+        if arc is None:
+            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j, starts = lines[piece[11]]
+            dx = xb - ax
+            dy = yb - ay
+            tc = ux * dx + uy * dy
+            hc = ux * dy - uy * dx
+            gt = uy * cos_th - ux * sin_th
+            gh = ux * cos_th + uy * sin_th
+        else:
+            cx, cy, cm, sm, per_rad, half, count, chords, length, wl, wr, sk, first, verts, v_clear, side, \
+                before, after = arc
+            nwr = -wr
+            dx = xb - cx  # the bar centre and direction in the arc's frame
+            dy = yb - cy
+            dxb = dx * cm + dy * sm
+            dyb = dy * cm - dx * sm
+            sp = sin_th * cm - cos_th * sm
+            cp = cos_th * cm + sin_th * sm
+        for k, o in enumerate(offsets):
+            if arc is not None:
+                dx = dxb - o * sp
+                dy = dyb + o * cp
+                m = floor(atan2(dy, dx) * per_rad + half)
+                if 0 <= m < count:
+                    ux, uy, kh, kt, s0 = chords[m]
+                    t = dx * ux + dy * uy + kt
+                    if 0.0 <= t <= length:  # in the chord's wedge by construction
+                        h = ux * dy - uy * dx + kh
+                        if nwr <= h <= wl:
+                            out_lateral[k] = h
+                            out_s[k] = s0 + t * sk
+                            continue
+                    else:  # beyond the chord's end, so outside the turn: the vertex's round join
+                        vx, vy, sv = verts[m + 1] if t > 0.0 else verts[m]
+                        h = hypot(dx - vx, dy - vy)
+                        if h <= v_clear:
+                            out_lateral[k] = side * h
+                            out_s[k] = sv
+                            continue
+                    piece = records[first + m]  # beyond the clearance: walk from the chord
+                else:  # past an end of the inner chords: from the arc's end chord there
+                    piece = after if m >= count else before
                 x = xb - o * sin_th
                 y = yb + o * cos_th
-                arc = arcs[j]
-                m = -1 if arc is None else int((atan2(y - arc[1], x - arc[0]) - arc[2]) * arc[3] % _TAU * arc[4])
-                if 0 <= m < arc[6]:  # start from the chord whose wedge holds the polar angle
-                    piece = records[arc[5] + m]
-                    ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, _ = piece
-                    dx = x - ax
-                    dy = y - ay
-                    t = ux * dx + uy * dy
-                    h = ux * dy - uy * dx
-                    if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
-                        out_lateral[k] = h
-                        out_s[k] = s0 + t * sk
-                    else:
-                        out_lateral[k], out_s[k], piece = locate(x, y, piece, t)
+            else:
+                t = tc + o * gt
+                h = hc + o * gh
+                if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                    out_lateral[k] = h
+                    out_s[k] = s0 + t * sk
+                    if k == 0:
+                        self._hint_bar = lines[j]
+                    continue
+                x = xb - o * sin_th
+                y = yb + o * cos_th
+                if t > length:  # the piece there: past the line's end, along it, before its start
+                    i = j + len(starts) - 1
+                    i = nxt[i] if nxt[i] >= 0 else i
+                elif t >= 0.0:
+                    i = j + bisect_right(starts, t) - 1
                 else:
-                    out_lateral[k], out_s[k], piece = locate(x, y, piece, t)
-                ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j = piece
-                dx = xb - ax
-                dy = yb - ay
-                tc = ux * dx + uy * dy
-                hc = ux * dy - uy * dx
-                gt = uy * cos_th - ux * sin_th
-                gh = ux * cos_th + uy * sin_th
-                if k == 0:
-                    self._hint_many = piece
-            k += 1
-        return self.nearest(xb, yb)
+                    i = prv[j] if prv[j] >= 0 else j
+                piece = records[i]
+                a = arcs[piece[11]]
+                if a is not None:  # onto a sampled arc: the chord of the polar angle
+                    dx = x - a[0]
+                    dy = y - a[1]
+                    m = floor(atan2(dy * a[2] - dx * a[3], dx * a[2] + dy * a[3]) * a[4] + a[5])
+                    if 0 <= m < a[6]:
+                        piece = records[a[12] + m]
+            px, py, ux, uy, pl, pta, ptb, pwl, pwr, ps0, psk, pj = piece
+            dx = x - px
+            dy = y - py
+            t = ux * dx + uy * dy
+            h = ux * dy - uy * dx
+            if 0.0 <= t <= pl and h * pta <= t <= pl - h * ptb and -pwr <= h <= pwl:
+                out_lateral[k] = h
+                out_s[k] = ps0 + t * psk
+            else:
+                out_lateral[k], out_s[k], piece = locate(x, y, piece, t)
+                pj = piece[11]
+            if k == 0:
+                self._hint_bar = lines[pj]
+            arc = arcs[pj]
+            if arc is not None:
+                cx, cy, cm, sm, per_rad, half, count, chords, length, wl, wr, sk, first, verts, v_clear, side, \
+                    before, after = arc
+                nwr = -wr
+                dx = xb - cx
+                dy = yb - cy
+                dxb = dx * cm + dy * sm
+                dyb = dy * cm - dx * sm
+                sp = sin_th * cm - cos_th * sm
+                cp = cos_th * cm + sin_th * sm
+                continue
+            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j, starts = lines[pj]
+            dx = xb - ax
+            dy = yb - ay
+            tc = ux * dx + uy * dy
+            hc = ux * dy - uy * dx
+            gt = uy * cos_th - ux * sin_th
+            gh = ux * cos_th + uy * sin_th
+            if k + 1 == n:
+                break
+            o = offsets[k + 1]  # does this line hold the next sensor and the last, so all between?
+            t = tc + o * gt
+            h = hc + o * gh
+            if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                t = tc + o_last * gt
+                h = hc + o_last * gh
+                if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                    sc = s0 + tc * sk
+                    gs = gt * sk
+                    for k in range(k + 1, n):
+                        o = offsets[k]
+                        out_lateral[k] = hc + o * gh
+                        out_s[k] = sc + o * gs
+                    break
+        if arc is not None:  # the centre on the arc too?
+            m = floor(atan2(dyb, dxb) * per_rad + half)
+            if 0 <= m < count:
+                ux, uy, kh, kt, s0 = chords[m]
+                t = dxb * ux + dyb * uy + kt
+                if 0.0 <= t <= length:
+                    h = ux * dyb - uy * dxb + kh
+                    if nwr <= h <= wl:
+                        return h, s0 + t * sk, 0, n
+        lateral, s = self.nearest(xb, yb)
+        return lateral, s, 0, n
 
     def pieces(self, x: float, y: float, reach_m: float) -> list[tuple[float, float]]:
         """(lateral_m, s_m) of each distinct line piece within ``reach_m``, nearest first.

@@ -1,29 +1,28 @@
 """The emulated robot on its track: plant + sensors, one control period per ``actuate``.
 
-``World(scenario, track, offset_mm, rng)`` composes the motors, battery, chassis,
-encoders, IMU and reflectance bar (contract in ``docs/architecture.md``). ``sense()``
-refills the one ``SensorFrame`` from the current state; ``actuate(cmd)`` integrates
-one period ``1/control_rate_hz``; ``truth`` is refreshed by both. Everything random
-comes from the ``numpy.random.Generator`` given here: the per-run draws (sensor gain
-and offset spread) at construction, then standard normals in blocks of
-``NOISE_BLOCK_STEPS`` steps, so the same seed gives the same stream.
+``World(scenario, track, offset_mm, rng)`` joins the motors, battery, chassis,
+encoders, IMU and reflectance bar on a track (contract in ``docs/architecture.md``).
+``sense()`` refills the one ``SensorFrame`` from the current state; ``actuate(cmd)``
+integrates one period ``1/control_rate_hz``; ``truth`` is refreshed by both.
+Everything random comes from the ``numpy.random.Generator`` given here: the per-run
+draws (sensor gain and offset spread) at construction, then standard normals in
+blocks of ``NOISE_BLOCK_STEPS`` steps, so the same seed gives the same stream.
 
-The hot path. ``sense()`` and ``actuate()`` run once per control step in a loop that
-must stay within a few µs of CPython (``docs/device-models.md``, Performance), so they
-are the *fused* form of the component models: ``actuate`` does the work of
-``Battery.update``, ``Motor.torque`` (×2), ``Chassis.step`` (with both drives) and
-``Encoder.update`` (×2) in one function on local floats, reading and writing the same
-state the components hold; ``sense`` does ``ReflectanceArray.read`` and ``Imu.sample``
-the same way, with the bar's track query fused (``TrackCursor.nearest_bar``). The
-components stay the reference models, unit-tested on their own;
-``tests/test_device_world.py::test_fused_world_matches_the_components`` checks, bit for
-bit, that the fused steps give what composing the components gives. Change a model in
-both places.
+``World`` is the fused form of ``composed.ComposedWorld``, which calls the component
+models (``Battery.update``, ``Motor.torque``, ``Chassis.step``, ``Encoder.update``,
+``ReflectanceArray.read``, ``Imu.sample``) one by one: ``sense`` and ``actuate`` run
+once per control step in a loop with a budget of a few µs of CPython each
+(``docs/device-models.md``, Performance), so here the same operations, in the same
+order, are written out on local floats in one generator, whose local variables also
+hold the plant state (the components only give the constants and the initial state).
+``tests/test_device_fused.py`` holds the two to bit-identical frames and truth.
+Change a model in its component (and in ``ComposedWorld``) first, then here.
 """
 
 from __future__ import annotations
 
 import math
+from functools import partial
 from math import cos, floor, sin
 
 import numpy as np
@@ -34,7 +33,7 @@ from device_models.frames import (
     ADC_MAX, ADC_VREF_V, DUTY_MAX, I16_MAX, I16_MIN, TIMESTAMP_MODULUS, ActuatorFrame, SensorFrame,
 )
 from device_models.imu import NOISE_COLUMNS, Imu
-from device_models.motor import Battery, Motor, MotorConstants
+from device_models.motor import Battery, MotorConstants
 from device_models.reflectance import ReflectanceArray
 from hil.scenario import Scenario
 
@@ -70,57 +69,44 @@ class Truth:
 
 
 class World:
-    """One robot on one track for one offset and one random stream."""
+    """One robot on one track for one offset and one random stream.
+
+    ``sense``, ``actuate`` and ``reset`` are served by one generator (:meth:`_steps`) whose
+    local variables hold the plant state and the per-run constants, so the hot path reads
+    no attributes and unpacks nothing: ``sense()`` sends it ``None``, ``actuate(cmd)``
+    the command. If a call raises inside it, the World is spent (a fresh one is cheap).
+    """
 
     def __init__(self, scenario: Scenario, track, offset_mm: float, rng: np.random.Generator) -> None:
         plant, robot = scenario.plant, scenario.robot
         self.dt = 1.0 / scenario.run.control_rate_hz
         self.offset_m = offset_mm / 1000.0
         self.motor_constants = mc = MotorConstants(plant.motor)
-        self.battery = Battery(plant.battery)
-        self.motor_left, self.motor_right = Motor(mc), Motor(mc)
-        self.chassis = Chassis(plant, robot, mc)
         self.substeps = _substeps(mc, self.dt)
-        rate = scenario.faults.encoder_max_count_rate_hz
-        self.encoder_left = Encoder(robot.encoder_counts_per_rev, rate, self.dt)
-        self.encoder_right = Encoder(robot.encoder_counts_per_rev, rate, self.dt)
         self.imu = Imu(scenario.noise, plant.earth_field_ut, scenario.run.control_rate_hz)
         self.bar = ReflectanceArray(scenario.sensors, robot, scenario.noise.adc_noise_counts, track.line_width_m,
                                     scenario.track.line_color, offset_mm, rng, scenario.faults.dead_sensor)
-        n = self.bar.n
-        self._nearest_bar = track.cursor().nearest_bar
-        self._noise = _NoiseBlocks(rng, self.bar, self.imu, scenario.noise.adc_noise_counts)
-        self._vbat_gain = ADC_MAX / (plant.battery.adc_divider * ADC_VREF_V)
-        self._steps = 0
         self._background = False
-        self.frame = SensorFrame(n)
-        self.truth = Truth(n)
-        self._constants()
+        self.frame = SensorFrame(self.bar.n)
+        self.truth = Truth(self.bar.n)
+        rate = scenario.faults.encoder_max_count_rate_hz
+        steps = self._steps(track.cursor(), _NoiseBlocks(rng, self.bar, self.imu, scenario.noise.adc_noise_counts),
+                            Battery(plant.battery), Chassis(plant, robot, mc),
+                            Encoder(robot.encoder_counts_per_rev, rate, self.dt),
+                            Encoder(robot.encoder_counts_per_rev, rate, self.dt),
+                            ADC_MAX / (plant.battery.adc_divider * ADC_VREF_V))
+        next(steps)
+        self._send = send = steps.send
+        self.sense = partial(send, None)  # the hot path, shadowing the methods below
+        self.actuate = send
         x, y, theta = track.start_pose()  # the bar centre on the track's first point
         self.reset(x - self.offset_m * math.cos(theta), y - self.offset_m * math.sin(theta), theta)
-
-    def _constants(self) -> None:
-        """Per-run constants of the fused steps, gathered once from the components."""
-        bar, imu, mc, ch = self.bar, self.imu, self.motor_constants, self.chassis
-        self._sense_k = (bar.lateral_offsets_m, bar.reach_m, bar._table, bar._inv_step, bar._delta,
-                         imu._gyro_gain, imu._acc_gain, imu._mag_x, imu._mag_y, self._vbat_gain)
-        left, right = ch.left, ch.right
-        self._drive_k = tuple((d.radius_m, d._jm, d._jw, d._tau_c, d._half_play, d._md_engaged, d._md_free)
-                              for d in (left, right))
-        self._act_k = (mc.resistance_ohm, mc.k_e, mc.k_t, mc.current_limit_a, self.battery._voc, self.battery._rint,
-                       ch.base_m, ch._p, ch._q, ch._cap_long, ch._cap_lat_acc,
-                       self.encoder_left._counts_per_rad, self.encoder_left._samples,
-                       self.encoder_right._counts_per_rad, self.encoder_right._samples)
 
     # ------------------------------------------------------------------ contract
     def reset(self, x: float, y: float, theta: float) -> None:
         """Place the robot (wheel-axis midpoint, heading) at rest. The clock, counters, angles
         and gear play run on: the MCU is not rebooted when the robot is carried."""
-        self.chassis.place(x, y, theta)
-        for m in (self.motor_left, self.motor_right):
-            m.current_a = m.supply_current_a = 0.0
-        self.battery.update(0.0)
-        self._update_truth()
+        self._send(("reset", float(x), float(y), float(theta)))
 
     @property
     def surface_override(self) -> str | None:
@@ -132,277 +118,309 @@ class World:
         if value not in SURFACES:
             raise ValueError(f"surface_override must be one of {SURFACES}, not {value!r}")
         self._background = value is not None
+        self._send(("background", self._background))
 
-    def sense(self) -> SensorFrame:
-        """The frame the MCU reads now (the same object every call, refilled).
+    def sense(self) -> SensorFrame:  # shadowed by the instance's generator call (see __init__)
+        """The frame the MCU reads now (the same object every call, refilled)."""
+        return self._send(None)
 
-        Fused ``ReflectanceArray.read`` and ``Imu.sample`` (see the module docstring)."""
-        nb = self._noise
-        j = nb.step
-        if j == NOISE_BLOCK_STEPS:
-            nb.refill()
-            j = 0
-        nb.step = j + 1
-        offsets, reach, table, inv, delta, g_gyro, g_acc, bx, by, g_vbat = self._sense_k
-        ch, frame, truth = self.chassis, self.frame, self.truth
-        th = ch.theta
-        c = cos(th)
-        s = sin(th)
-        off = self.offset_m
-        xb = ch.x + off * c
-        yb = ch.y + off * s
-        lateral = truth.sensor_lateral_m
-        truth.bar_lateral_m, truth.s_m = self._nearest_bar(xb, yb, c, s, offsets, lateral, truth.sensor_s_m)
-        # reflectance: bare background everywhere, then the sensors the line reaches
-        adc = frame.adc
-        adc[:] = nb.adc_i[j]
-        if not self._background:
-            base = nb.adc_f[j]
-            i = 0
-            for a in lateral:
-                if -reach < a < reach:
-                    u = base[i] + delta[i] * table[floor((a if a > 0.0 else -a) * inv)]
-                    adc[i] = 0 if u <= 0.0 else (ADC_MAX if u >= ADC_MAX else floor(u + 0.5))
-                i += 1
-        # IMU: gyro x, y, accel z, mag z come rounded; the others add the true signal
-        gz, ax, ay, mx, my, nv = nb.imu_f[j]
-        gyro, accel, mag = frame.gyro, frame.accel, frame.mag
-        gyro[0], gyro[1], accel[2], mag[2] = nb.imu_i[j]
-        v = g_gyro * ch.omega + gz
-        gyro[2] = I16_MAX if v >= I16_MAX else (I16_MIN if v <= I16_MIN else floor(v + 0.5))
-        v = g_acc * ch.accel_x + ax
-        accel[0] = I16_MAX if v >= I16_MAX else (I16_MIN if v <= I16_MIN else floor(v + 0.5))
-        v = g_acc * ch.accel_y + ay
-        accel[1] = I16_MAX if v >= I16_MAX else (I16_MIN if v <= I16_MIN else floor(v + 0.5))
-        v = bx * c + by * s + mx  # world field → body: rotate by −θ
-        mag[0] = I16_MAX if v >= I16_MAX else (I16_MIN if v <= I16_MIN else floor(v + 0.5))
-        v = by * c - bx * s + my
-        mag[1] = I16_MAX if v >= I16_MAX else (I16_MIN if v <= I16_MIN else floor(v + 0.5))
-        u = self.battery.voltage_v * g_vbat + nv
-        frame.vbat_adc = 0 if u <= 0.0 else (ADC_MAX if u >= ADC_MAX else floor(u + 0.5))
-        frame.enc_left = self.encoder_left.value
-        frame.enc_right = self.encoder_right.value
-        truth.t_s = t = self._steps * self.dt
-        frame.t_us = floor(t * 1e6 + 0.5) % TIMESTAMP_MODULUS
-        return frame
-
-    def actuate(self, cmd: ActuatorFrame) -> None:
+    def actuate(self, cmd: ActuatorFrame) -> None:  # shadowed likewise
         """Apply a command for one control period (duties clamped to ±DUTY_MAX).
 
-        ``faults.actuation_latency_steps`` is applied by the runner, not here. Fused
-        ``Battery.update``, ``Motor.torque``, ``Chassis.step`` and ``Encoder.update``
-        (see the module docstring): the same operations in the same order."""
-        duty_l, duty_r, brake = cmd.duty_left, cmd.duty_right, cmd.brake
-        duty_l = DUTY_MAX if duty_l > DUTY_MAX else (-DUTY_MAX if duty_l < -DUTY_MAX else duty_l)
-        duty_r = DUTY_MAX if duty_r > DUTY_MAX else (-DUTY_MAX if duty_r < -DUTY_MAX else duty_r)
-        (r_ohm, k_e, k_t, i_lim, voc, rint, base, p, q, cap_long, cap_lat,
-         cpr_l, samples_l, cpr_r, samples_r) = self._act_k
-        (r_l, jm_l, jw_l, tc_l, hp_l, mde_l, mdf_l), (r_r, jm_r, jw_r, tc_r, hp_r, mde_r, mdf_r) = self._drive_k
-        ch, ml, mr, bat, truth = self.chassis, self.motor_left, self.motor_right, self.battery, self.truth
-        left, right = ch.left, ch.right
-        # the state, as locals
-        x, y, theta, v, vy, w = ch.x, ch.y, ch.theta, ch.v, ch.v_lat, ch.omega
-        wm_l, ww_l, ang_l, gap_l, eng_l, al_l = (left.omega_motor, left.omega_wheel, left.angle_wheel, left.gap,
-                                                 left.engaged, left._alpha)
-        wm_r, ww_r, ang_r, gap_r, eng_r, al_r = (right.omega_motor, right.omega_wheel, right.angle_wheel, right.gap,
-                                                 right.engaged, right._alpha)
-        sup_l, sup_r = ml.supply_current_a, mr.supply_current_a
-        n = self.substeps
-        dt = self.dt / n
-        for _ in range(n):
-            # battery (Battery.update), from the last substep's supply currents
-            vbat = voc - rint * (sup_l + sup_r)
-            vbat = vbat if vbat > 0.0 else 0.0
-            # motors (Motor.torque)
-            if duty_l:
-                d = duty_l / DUTY_MAX
-                i = (d * vbat - k_e * wm_l) / r_ohm
-                i = i_lim if i > i_lim else (-i_lim if i < -i_lim else i)
-                cur_l, sup_l, tau_l = i, d * i, k_t * i
-            elif brake:  # terminals shorted
-                i = -k_e * wm_l / r_ohm
-                i = i_lim if i > i_lim else (-i_lim if i < -i_lim else i)
-                cur_l, sup_l, tau_l = i, 0.0, k_t * i
-            else:  # coast: the bridge is open
-                cur_l = sup_l = tau_l = 0.0
-            if duty_r:
-                d = duty_r / DUTY_MAX
-                i = (d * vbat - k_e * wm_r) / r_ohm
-                i = i_lim if i > i_lim else (-i_lim if i < -i_lim else i)
-                cur_r, sup_r, tau_r = i, d * i, k_t * i
-            elif brake:  # terminals shorted
-                i = -k_e * wm_r / r_ohm
-                i = i_lim if i > i_lim else (-i_lim if i < -i_lim else i)
-                cur_r, sup_r, tau_r = i, 0.0, k_t * i
-            else:  # coast: the bridge is open
-                cur_r = sup_r = tau_r = 0.0
-            # drive trials (Drive.trial): rim speed after motor torque and friction
-            if eng_l and hp_l > 0.0:
-                tf = tc_l if ww_l > 0.0 else (-tc_l if ww_l < 0.0 else max(-tc_l, min(tc_l, tau_l)))
-                if (tau_l - tf - jm_l * al_l) * eng_l < -_SEPARATION_NM:
-                    eng_l = 0
-            if eng_l:
-                md_l = mde_l
-                rt_l = ww_l * r_l + dt * tau_l / (r_l * md_l)
-                fr = dt * tc_l / (r_l * md_l)
-                rt_l = rt_l - fr if rt_l > fr else (rt_l + fr if rt_l < -fr else 0.0)
-            else:
-                wm = wm_l + dt * tau_l / jm_l
-                fr = dt * tc_l / jm_l
-                wm_l = wm = wm - fr if wm > fr else (wm + fr if wm < -fr else 0.0)
-                g = gap_l + dt * (wm - ww_l)
-                if g >= hp_l or g <= -hp_l:  # Drive._engage
-                    eng_l = 1 if g > 0.0 else -1
-                    gap_l = hp_l * eng_l
-                    wm_l = ww_l = (jm_l * wm_l + jw_l * ww_l) / (jm_l + jw_l)
-                    md_l = mde_l
-                else:
-                    md_l = mdf_l
-                rt_l = ww_l * r_l
-            if eng_r and hp_r > 0.0:
-                tf = tc_r if ww_r > 0.0 else (-tc_r if ww_r < 0.0 else max(-tc_r, min(tc_r, tau_r)))
-                if (tau_r - tf - jm_r * al_r) * eng_r < -_SEPARATION_NM:
-                    eng_r = 0
-            if eng_r:
-                md_r = mde_r
-                rt_r = ww_r * r_r + dt * tau_r / (r_r * md_r)
-                fr = dt * tc_r / (r_r * md_r)
-                rt_r = rt_r - fr if rt_r > fr else (rt_r + fr if rt_r < -fr else 0.0)
-            else:
-                wm = wm_r + dt * tau_r / jm_r
-                fr = dt * tc_r / jm_r
-                wm_r = wm = wm - fr if wm > fr else (wm + fr if wm < -fr else 0.0)
-                g = gap_r + dt * (wm - ww_r)
-                if g >= hp_r or g <= -hp_r:
-                    eng_r = 1 if g > 0.0 else -1
-                    gap_r = hp_r * eng_r
-                    wm_r = ww_r = (jm_r * wm_r + jw_r * ww_r) / (jm_r + jw_r)
-                    md_r = mde_r
-                else:
-                    md_r = mdf_r
-                rt_r = ww_r * r_r
-            # tyres (Chassis.step): rolling impulses within μ_long N dt, then the lateral one
-            v0, vy0, w0 = v, vy, w
-            hb = 0.5 * base
-            dv = dt * w0 * vy0
-            ul, ur = v0 - w0 * hb + dv, v0 + w0 * hb + dv
-            il, ir = 1.0 / md_l, 1.0 / md_r
-            sl, sr = rt_l - ul, rt_r - ur
-            all_, arr = p + il, p + ir
-            det = all_ * arr - q * q
-            pl, pr = (arr * sl - q * sr) / det, (all_ * sr - q * sl) / det
-            cap = cap_long * dt
-            if pl > cap or pl < -cap or pr > cap or pr < -cap:
-                pl, pr = _box(pl, pr, sl, sr, all_, arr, q, cap)
-            ul += p * pl + q * pr
-            ur += q * pl + p * pr
-            rim_l = rt_l - pl * il
-            rim_r = rt_r - pr * ir
-            v = 0.5 * (ul + ur)
-            w = (ur - ul) / base
-            vy = vy0 - dt * v * w
-            lim = cap_lat * dt
-            sliding = vy > lim or vy < -lim
-            vy = vy - lim if vy > lim else (vy + lim if vy < -lim else 0.0)
-            # drives finish (Drive.finish): wheel speed, gear play, angles
-            old = ww_l
-            ww_l = rim_l / r_l
-            if eng_l:
-                wm_l = ww_l
-            else:
-                g = gap_l + dt * (wm_l - ww_l)
-                if g >= hp_l or g <= -hp_l:
-                    eng_l = 1 if g > 0.0 else -1
-                    gap_l = hp_l * eng_l
-                    wm_l = ww_l = (jm_l * wm_l + jw_l * ww_l) / (jm_l + jw_l)
-                else:
-                    gap_l = g
-            al_l = (ww_l - old) / dt
-            ang_l += dt * ww_l
-            old = ww_r
-            ww_r = rim_r / r_r
-            if eng_r:
-                wm_r = ww_r
-            else:
-                g = gap_r + dt * (wm_r - ww_r)
-                if g >= hp_r or g <= -hp_r:
-                    eng_r = 1 if g > 0.0 else -1
-                    gap_r = hp_r * eng_r
-                    wm_r = ww_r = (jm_r * wm_r + jw_r * ww_r) / (jm_r + jw_r)
-                else:
-                    gap_r = g
-            al_r = (ww_r - old) / dt
-            ang_r += dt * ww_r
-            slip_l = ww_l * r_l - ul
-            slip_r = ww_r * r_r - ur
-            acc_x = (v - v0) / dt - w * vy
-            acc_y = (vy - vy0) / dt + w * v
-            th = theta + 0.5 * dt * w  # midpoint heading
-            c, s = cos(th), sin(th)
-            x += dt * (v * c - vy * s)
-            y += dt * (v * s + vy * c)
-            theta += dt * w
-        # the state back into the components
-        bat.voltage_v = vbat
-        ml.current_a, ml.supply_current_a, mr.current_a, mr.supply_current_a = cur_l, sup_l, cur_r, sup_r
-        left.omega_motor, left.omega_wheel, left.angle_wheel, left.gap, left.engaged, left._alpha = (
-            wm_l, ww_l, ang_l, gap_l, eng_l, al_l)
-        right.omega_motor, right.omega_wheel, right.angle_wheel, right.gap, right.engaged, right._alpha = (
-            wm_r, ww_r, ang_r, gap_r, eng_r, al_r)
-        left.rim_mass, left.rim_trial, right.rim_mass, right.rim_trial = md_l, rt_l, md_r, rt_r
-        ch.x, ch.y, ch.theta, ch.v, ch.v_lat, ch.omega = x, y, theta, v, vy, w
-        ch.accel_x, ch.accel_y, ch.slip_left, ch.slip_right, ch.sliding = acc_x, acc_y, slip_l, slip_r, sliding
-        # encoders (Encoder.update), on the motor angles
-        mot_l, mot_r = ang_l + gap_l, ang_r + gap_r
-        enc = self.encoder_left
-        pos = mot_l * cpr_l
-        d = pos - enc._last
-        enc._last = pos
-        if d > samples_l or d < -samples_l:
-            enc.lost += round(d - aliased_increment(d, samples_l))
-        enc.value = (floor(pos) - enc.lost) & ENCODER_MASK
-        enc = self.encoder_right
-        pos = mot_r * cpr_r
-        d = pos - enc._last
-        enc._last = pos
-        if d > samples_r or d < -samples_r:
-            enc.lost += round(d - aliased_increment(d, samples_r))
-        enc.value = (floor(pos) - enc.lost) & ENCODER_MASK
-        # truth (World._update_truth)
-        self._steps = steps = self._steps + 1
-        truth.t_s = steps * self.dt
-        truth.x, truth.y, truth.theta, truth.v, truth.omega = x, y, theta, v, w
-        truth.slip_lateral, truth.sliding = vy, sliding
-        truth.wheel_angle_left, truth.wheel_angle_right = ang_l, ang_r
-        truth.motor_angle_left, truth.motor_angle_right = mot_l, mot_r
-        truth.slip_left, truth.slip_right = slip_l, slip_r
-        truth.current_left_a, truth.current_right_a = cur_l, cur_r
-        truth.vbat_v = vbat
+        ``faults.actuation_latency_steps`` is applied by the runner, not here."""
+        self._send(cmd)
 
-    # ------------------------------------------------------------------ internals
-    def _update_truth(self) -> None:
-        ch, t = self.chassis, self.truth
-        left, right = ch.left, ch.right
-        t.t_s = self._steps * self.dt
-        t.x, t.y, t.theta, t.v, t.omega = ch.x, ch.y, ch.theta, ch.v, ch.omega
-        t.slip_lateral, t.sliding = ch.v_lat, ch.sliding
-        t.wheel_angle_left, t.wheel_angle_right = left.angle_wheel, right.angle_wheel
-        t.motor_angle_left, t.motor_angle_right = left.angle_wheel + left.gap, right.angle_wheel + right.gap
-        t.slip_left, t.slip_right = ch.slip_left, ch.slip_right
-        t.current_left_a, t.current_right_a = self.motor_left.current_a, self.motor_right.current_a
-        t.vbat_v = self.battery.voltage_v
+    # ------------------------------------------------------------------ the fused steps
+    def _steps(self, cursor, noise: _NoiseBlocks, battery: Battery, chassis: Chassis, enc_left: Encoder,
+               enc_right: Encoder, vbat_gain: float):
+        """The generator behind ``sense``/``actuate``/``reset``: ``None`` → the frame, a command → one
+        period, ``("reset", x, y, θ)`` / ``("background", flag)`` → done. The operations of
+        ``ComposedWorld`` in the same order; its components give the constants and the initial state."""
+        frame, truth = self.frame, self.truth
+        adc, gyro, accel, mag = frame.adc, frame.gyro, frame.accel, frame.mag
+        lateral, lateral_s = truth.sensor_lateral_m, truth.sensor_s_m
+        nearest_bar = cursor.nearest_bar
+        offset, dt_run = self.offset_m, self.dt
+        bar, imu, mc = self.bar, self.imu, self.motor_constants
+        offsets, reach, table, inv, delta = bar.lateral_offsets_m, bar.reach_m, bar._table, bar._inv_step, bar._delta
+        g_gyro, g_acc, bx, by = imu._gyro_gain, imu._acc_gain, imu._mag_x, imu._mag_y
+        r_ohm, k_e, k_t, i_lim, voc, rint = (mc.resistance_ohm, mc.k_e, mc.k_t, mc.current_limit_a, battery._voc,
+                                             battery._rint)
+        base, p, q = chassis.base_m, chassis._p, chassis._q
+        substeps = range(self.substeps)
+        dt = dt_run / self.substeps
+        # Chassis.step's and Drive.trial's per-step constants, evaluated once (the same expressions)
+        hb, cap, lim, hdt = 0.5 * base, chassis._cap_long * dt, chassis._cap_lat_acc * dt, 0.5 * dt
+        ncap, qq = -cap, q * q
+        left, right = chassis.left, chassis.right
+        r_l, jm_l, jw_l, hp_l, mde_l, mdf_l = left.radius_m, left._jm, left._jw, left._half_play, left._md_engaged, \
+            left._md_free
+        r_r, jm_r, jw_r, hp_r, mde_r, mdf_r = right.radius_m, right._jm, right._jw, right._half_play, \
+            right._md_engaged, right._md_free
+        tc_l, tc_r = left._tau_c, right._tau_c
+        rme_l, rme_r = r_l * mde_l, r_r * mde_r
+        fre_l, fre_r = dt * tc_l / rme_l, dt * tc_r / rme_r    # friction, engaged
+        frf_l, frf_r = dt * tc_l / jm_l, dt * tc_r / jm_r      # friction, rotor alone
+        ie_l, if_l, ie_r, if_r = 1.0 / mde_l, 1.0 / mdf_l, 1.0 / mde_r, 1.0 / mdf_r
+        jmw_l, jmw_r = jm_l + jw_l, jm_r + jw_r
+        cpr_l, samples_l, cpr_r, samples_r = enc_left._counts_per_rad, enc_left._samples, enc_right._counts_per_rad, \
+            enc_right._samples
+        # the state (Chassis.place(0, 0, 0), drives at rest with the play centred, counters at 0)
+        x = y = theta = v = vy = w = acc_x = acc_y = 0.0
+        wm_l = ww_l = ang_l = gap_l = al_l = wm_r = ww_r = ang_r = gap_r = al_r = 0.0
+        eng_l, eng_r = float(left.engaged), float(right.engaged)  # ±1.0 / 0.0: float arithmetic throughout
+        sup_l = sup_r = 0.0
+        vbat = battery.voltage_v
+        last_l = last_r = 0.0
+        lost_l = lost_r = enc_l = enc_r = 0
+        steps = 0.0  # periods since the start, counted in a float (exact up to 2**53)
+        t_us = 0
+        background = False
+        # the registers' limits as floats: a float compared with a float is the interpreter's fast path
+        adc_max, i16_max, i16_min = float(ADC_MAX), float(I16_MAX), float(I16_MIN)
+        n_bar, fw, iw = bar.n, noise.float_width, noise.int_width
+        fw_imu = fw - n_bar
+        fk = fend = ik = 0  # this step's place in the noise block, its end
+        fpre = ipre = []
+        msg = yield
+        while True:
+            if msg is None:  # ------------------------------------------------ sense()
+                if fk == fend:
+                    noise.refill()
+                    fpre, ipre, fk, ik, fend = noise.fpre, noise.ipre, 0, 0, fw * NOISE_BLOCK_STEPS
+                ib = ik + n_bar
+                c = cos(theta)
+                s = sin(theta)
+                truth.bar_lateral_m, truth.s_m, first, stop = nearest_bar(
+                    x + offset * c, y + offset * s, c, s, offsets, lateral, lateral_s, reach)
+                # reflectance (ReflectanceArray.read): bare background, then the sensors the line reaches
+                adc[:] = ipre[ik:ib]
+                if not background:
+                    for i in range(first, stop):
+                        a = lateral[i]
+                        if -reach < a < reach:
+                            u = fpre[fk + i] + delta[i] * table[floor((a if a > 0.0 else -a) * inv)]
+                            adc[i] = 0 if u <= 0.0 else (ADC_MAX if u >= adc_max else floor(u + 0.5))
+                # IMU (Imu.sample): gyro x, y, accel z, mag z come rounded; the others add the true signal
+                ik += iw
+                fk += fw
+                gz, ax, ay, mx, my, nv = fpre[fk - fw_imu:fk]  # the IMU's float channels, the battery ADC
+                gyro[0], gyro[1], accel[2], mag[2] = ipre[ib:ik]
+                u = g_gyro * w + gz
+                gyro[2] = I16_MAX if u >= i16_max else (I16_MIN if u <= i16_min else floor(u + 0.5))
+                u = g_acc * acc_x + ax
+                accel[0] = I16_MAX if u >= i16_max else (I16_MIN if u <= i16_min else floor(u + 0.5))
+                u = g_acc * acc_y + ay
+                accel[1] = I16_MAX if u >= i16_max else (I16_MIN if u <= i16_min else floor(u + 0.5))
+                u = bx * c + by * s + mx  # world field → body: rotate by −θ
+                mag[0] = I16_MAX if u >= i16_max else (I16_MIN if u <= i16_min else floor(u + 0.5))
+                u = by * c - bx * s + my
+                mag[1] = I16_MAX if u >= i16_max else (I16_MIN if u <= i16_min else floor(u + 0.5))
+                u = vbat * vbat_gain + nv
+                frame.vbat_adc = 0 if u <= 0.0 else (ADC_MAX if u >= adc_max else floor(u + 0.5))
+                frame.enc_left = enc_l
+                frame.enc_right = enc_r
+                frame.t_us = t_us
+                msg = yield frame
+                continue
+            if msg.__class__ is tuple:  # ------------------------------------------ control
+                if msg[0] == "reset":  # Chassis.place, motors off, Battery.update(0)
+                    _, x, y, theta = msg
+                    v = vy = w = acc_x = acc_y = wm_l = ww_l = wm_r = ww_r = sup_l = sup_r = 0.0
+                    vbat = voc - rint * 0.0
+                    vbat = vbat if vbat > 0.0 else 0.0
+                    truth.t_s = steps * dt_run
+                    truth.x, truth.y, truth.theta, truth.v, truth.omega = x, y, theta, 0.0, 0.0
+                    truth.slip_lateral, truth.sliding = 0.0, False
+                    truth.wheel_angle_left, truth.wheel_angle_right = ang_l, ang_r
+                    truth.motor_angle_left, truth.motor_angle_right = ang_l + gap_l, ang_r + gap_r
+                    truth.slip_left = truth.slip_right = truth.current_left_a = truth.current_right_a = 0.0
+                    truth.vbat_v = vbat
+                else:
+                    background = msg[1]
+                msg = yield None
+                continue
+            # ------------------------------------------------------------------ actuate(cmd)
+            duty_l, duty_r, brake = msg.duty_left, msg.duty_right, msg.brake
+            duty_l = DUTY_MAX if duty_l > DUTY_MAX else (-DUTY_MAX if duty_l < -DUTY_MAX else duty_l)
+            duty_r = DUTY_MAX if duty_r > DUTY_MAX else (-DUTY_MAX if duty_r < -DUTY_MAX else duty_r)
+            for _ in substeps:
+                # battery (Battery.update), from the last substep's supply currents (constant without R_int)
+                if rint:
+                    vbat = voc - rint * (sup_l + sup_r)
+                    vbat = vbat if vbat > 0.0 else 0.0
+                # motors (Motor.torque)
+                if duty_l:
+                    d = duty_l / DUTY_MAX
+                    i = (d * vbat - k_e * wm_l) / r_ohm
+                    cur_l = i = i_lim if i > i_lim else (-i_lim if i < -i_lim else i)
+                    sup_l = d * i
+                    tau_l = k_t * i
+                elif brake:  # terminals shorted
+                    i = -k_e * wm_l / r_ohm
+                    cur_l = i = i_lim if i > i_lim else (-i_lim if i < -i_lim else i)
+                    sup_l = 0.0
+                    tau_l = k_t * i
+                else:  # coast: the bridge is open
+                    cur_l = sup_l = tau_l = 0.0
+                if duty_r:
+                    d = duty_r / DUTY_MAX
+                    i = (d * vbat - k_e * wm_r) / r_ohm
+                    cur_r = i = i_lim if i > i_lim else (-i_lim if i < -i_lim else i)
+                    sup_r = d * i
+                    tau_r = k_t * i
+                elif brake:
+                    i = -k_e * wm_r / r_ohm
+                    cur_r = i = i_lim if i > i_lim else (-i_lim if i < -i_lim else i)
+                    sup_r = 0.0
+                    tau_r = k_t * i
+                else:
+                    cur_r = sup_r = tau_r = 0.0
+                # drive trials (Drive.trial): rim speed after the motor torque and friction
+                if eng_l and hp_l > 0.0:
+                    tf = tc_l if ww_l > 0.0 else (-tc_l if ww_l < 0.0 else max(-tc_l, min(tc_l, tau_l)))
+                    if (tau_l - tf - jm_l * al_l) * eng_l < -_SEPARATION_NM:
+                        eng_l = 0.0
+                if eng_l:
+                    il, all_ = ie_l, p + ie_l
+                    rt_l = ww_l * r_l + dt * tau_l / rme_l
+                    rt_l = rt_l - fre_l if rt_l > fre_l else (rt_l + fre_l if rt_l < -fre_l else 0.0)
+                else:
+                    wm = wm_l + dt * tau_l / jm_l
+                    wm_l = wm = wm - frf_l if wm > frf_l else (wm + frf_l if wm < -frf_l else 0.0)
+                    g = gap_l + dt * (wm - ww_l)
+                    if g >= hp_l or g <= -hp_l:  # Drive._engage
+                        eng_l = 1.0 if g > 0.0 else -1.0
+                        gap_l = hp_l * eng_l
+                        wm_l = ww_l = (jm_l * wm_l + jw_l * ww_l) / jmw_l
+                        il, all_ = ie_l, p + ie_l
+                    else:
+                        il, all_ = if_l, p + if_l
+                    rt_l = ww_l * r_l
+                if eng_r and hp_r > 0.0:
+                    tf = tc_r if ww_r > 0.0 else (-tc_r if ww_r < 0.0 else max(-tc_r, min(tc_r, tau_r)))
+                    if (tau_r - tf - jm_r * al_r) * eng_r < -_SEPARATION_NM:
+                        eng_r = 0.0
+                if eng_r:
+                    ir, arr = ie_r, p + ie_r
+                    rt_r = ww_r * r_r + dt * tau_r / rme_r
+                    rt_r = rt_r - fre_r if rt_r > fre_r else (rt_r + fre_r if rt_r < -fre_r else 0.0)
+                else:
+                    wm = wm_r + dt * tau_r / jm_r
+                    wm_r = wm = wm - frf_r if wm > frf_r else (wm + frf_r if wm < -frf_r else 0.0)
+                    g = gap_r + dt * (wm - ww_r)
+                    if g >= hp_r or g <= -hp_r:
+                        eng_r = 1.0 if g > 0.0 else -1.0
+                        gap_r = hp_r * eng_r
+                        wm_r = ww_r = (jm_r * wm_r + jw_r * ww_r) / jmw_r
+                        ir, arr = ie_r, p + ie_r
+                    else:
+                        ir, arr = if_r, p + if_r
+                    rt_r = ww_r * r_r
+                # tyres (Chassis.step): the rolling impulses within μ_long N dt, then the lateral one
+                v0, vy0 = v, vy
+                dv = dt * w * vy
+                ul = v - w * hb + dv
+                ur = v + w * hb + dv
+                sl = rt_l - ul
+                sr = rt_r - ur
+                det = all_ * arr - qq
+                pl = (arr * sl - q * sr) / det
+                pr = (all_ * sr - q * sl) / det
+                if pl > cap or pl < ncap or pr > cap or pr < ncap:
+                    pl, pr = _box(pl, pr, sl, sr, all_, arr, q, cap)
+                ul += p * pl + q * pr
+                ur += q * pl + p * pr
+                v = 0.5 * (ul + ur)
+                w = (ur - ul) / base
+                vy = vy0 - dt * v * w
+                sliding = vy > lim or vy < -lim
+                vy = vy - lim if vy > lim else (vy + lim if vy < -lim else 0.0)
+                # the drives finish (Drive.finish): wheel speed, gear play, angles
+                old = ww_l
+                ww_l = (rt_l - pl * il) / r_l
+                if eng_l:
+                    wm_l = ww_l
+                else:
+                    g = gap_l + dt * (wm_l - ww_l)
+                    if g >= hp_l or g <= -hp_l:
+                        eng_l = 1.0 if g > 0.0 else -1.0
+                        gap_l = hp_l * eng_l
+                        wm_l = ww_l = (jm_l * wm_l + jw_l * ww_l) / jmw_l
+                    else:
+                        gap_l = g
+                al_l = (ww_l - old) / dt
+                ang_l += dt * ww_l
+                old = ww_r
+                ww_r = (rt_r - pr * ir) / r_r
+                if eng_r:
+                    wm_r = ww_r
+                else:
+                    g = gap_r + dt * (wm_r - ww_r)
+                    if g >= hp_r or g <= -hp_r:
+                        eng_r = 1.0 if g > 0.0 else -1.0
+                        gap_r = hp_r * eng_r
+                        wm_r = ww_r = (jm_r * wm_r + jw_r * ww_r) / jmw_r
+                    else:
+                        gap_r = g
+                al_r = (ww_r - old) / dt
+                ang_r += dt * ww_r
+                acc_x = (v - v0) / dt - w * vy
+                acc_y = (vy - vy0) / dt + w * v
+                th = theta + hdt * w  # midpoint heading
+                c = cos(th)
+                s = sin(th)
+                x += dt * (v * c - vy * s)
+                y += dt * (v * s + vy * c)
+                theta += dt * w
+            # encoders (Encoder.update), on the motor angles
+            mot_l = ang_l + gap_l
+            mot_r = ang_r + gap_r
+            pos = mot_l * cpr_l
+            d = pos - last_l
+            if d > samples_l or d < -samples_l:
+                lost_l += round(d - aliased_increment(d, samples_l))
+            last_l = pos
+            enc_l = (floor(pos) - lost_l) & ENCODER_MASK
+            pos = mot_r * cpr_r
+            d = pos - last_r
+            if d > samples_r or d < -samples_r:
+                lost_r += round(d - aliased_increment(d, samples_r))
+            last_r = pos
+            enc_r = (floor(pos) - lost_r) & ENCODER_MASK
+            steps += 1.0
+            truth.t_s = t = steps * dt_run
+            t_us = floor(t * 1e6 + 0.5) % TIMESTAMP_MODULUS
+            truth.x = x
+            truth.y = y
+            truth.theta = theta
+            truth.v = v
+            truth.omega = w
+            truth.slip_lateral = vy
+            truth.sliding = sliding
+            truth.wheel_angle_left = ang_l
+            truth.wheel_angle_right = ang_r
+            truth.motor_angle_left = mot_l
+            truth.motor_angle_right = mot_r
+            truth.slip_left = ww_l * r_l - ul
+            truth.slip_right = ww_r * r_r - ur
+            truth.current_left_a = cur_l
+            truth.current_right_a = cur_r
+            truth.vbat_v = vbat
+            msg = yield None
 
 
 class _NoiseBlocks:
     """Standard normals for ``NOISE_BLOCK_STEPS`` steps at a time, one column per noisy channel
-    (bar sensors, IMU axes, battery ADC), turned into each channel's noisy base reading,
-    one row (a list) per step: ``adc_f``/``adc_i`` the bar's background reading as a float
-    (the line's contribution is added per step) and rounded and clipped; ``imu_f`` the
-    float bases of the IMU's ``float_channels`` and the battery ADC; ``imu_i`` the IMU's
-    ``int_channels`` (true value constant), rounded and clipped."""
+    (bar sensors, IMU axes, battery ADC), turned into each channel's noisy base reading, in
+    two flat lists of ``float_width``/``int_width`` entries per step (flat, so that a block
+    is a few hundred thousand numbers and not thousands of small lists for the garbage
+    collector to walk): ``fpre`` the floats (the bar's background readings, the IMU's
+    ``float_channels``, the battery ADC; the true signal is added per step), ``ipre`` the
+    rounded and clipped readings (the bar's background, the IMU's ``int_channels``)."""
 
-    __slots__ = ("_rng", "_columns", "_fcol", "_fbase", "_fsig", "_icol", "_ibase", "_isig", "_lo", "_hi", "_n",
-                 "adc_f", "adc_i", "imu_f", "imu_i", "step")
+    __slots__ = ("_rng", "_columns", "_fcol", "_fbase", "_fsig", "_icol", "_ibase", "_isig", "_lo", "_hi",
+                 "float_width", "int_width", "fpre", "ipre")
 
     def __init__(self, rng: np.random.Generator, bar: ReflectanceArray, imu: Imu, vbat_sigma: float) -> None:
         n = bar.n
@@ -410,24 +428,18 @@ class _NoiseBlocks:
         fch.append((n + NOISE_COLUMNS, 0.0, vbat_sigma))  # battery ADC: last float channel
         ich = bar.int_channels + [(c + n, b, sg, lo, hi) for c, b, sg, lo, hi in imu.int_channels]
         self._rng = rng
-        self._n = n
         self._columns = n + NOISE_COLUMNS + 1
         self._fcol, self._fbase, self._fsig = (np.array(v) for v in zip(*fch))
         self._icol, self._ibase, self._isig, self._lo, self._hi = (np.array(v) for v in zip(*ich))
-        self.adc_f: list[list[float]] = []
-        self.adc_i: list[list[int]] = []
-        self.imu_f: list[list[float]] = []
-        self.imu_i: list[list[int]] = []
-        self.step = NOISE_BLOCK_STEPS  # exhausted: the first sense() draws
+        self.float_width, self.int_width = len(fch), len(ich)
+        self.fpre: list[float] = []
+        self.ipre: list[int] = []
 
     def refill(self) -> None:
-        n = self._n
         z = self._rng.standard_normal((NOISE_BLOCK_STEPS, self._columns))
-        f = self._fbase + self._fsig * z[:, self._fcol]
+        self.fpre = (self._fbase + self._fsig * z[:, self._fcol]).ravel().tolist()
         ints = np.clip(np.floor(self._ibase + self._isig * z[:, self._icol] + 0.5), self._lo, self._hi)
-        ints = ints.astype(np.int64)
-        self.adc_f, self.imu_f = f[:, :n].tolist(), f[:, n:].tolist()
-        self.adc_i, self.imu_i = ints[:, :n].tolist(), ints[:, n:].tolist()
+        self.ipre = ints.astype(np.int64).ravel().tolist()
 
 
 def _substeps(mc: MotorConstants, dt: float) -> int:

@@ -88,6 +88,8 @@ class FirmwareConfig:
                      "tuned_offset_m", "mapping_speed_mps", "map_spacing_m", "top_speed_mps"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
+        if not 0.0 < self.line_threshold <= 1.0:
+            raise ValueError("line_threshold must be in (0, 1]: the background normalises to 1")
         if self.line_color not in ("black", "white"):
             raise ValueError("line_color must be 'black' or 'white'")
         if self.odometry not in ("thesis", "midpoint"):

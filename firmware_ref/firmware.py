@@ -117,7 +117,7 @@ class ReferenceFirmware(Firmware):
         """The firmware's main loop: one iteration per sensor frame (``step``)."""
         c = self.config
         dt = c.dt_s
-        cos, sin, sorted_, round_, u32 = math.cos, math.sin, sorted, round, U32
+        cos, sin, round_, u32 = math.cos, math.sin, round, U32
         cmd, tel, request, store = self._cmd, self.telemetry, self._mode_request, self._map
         append_sample = store.append
 
@@ -128,22 +128,28 @@ class ReferenceFirmware(Firmware):
         u_max, pitch, thr, max_line = c.adc_max, c.sensor_pitch_m, c.line_threshold, c.max_line_sensors
         lam = [1.0 / u_max] * n                 # λ of 2.3; uncalibrated: p = w / u_max
         C, G = normalisation_terms(lam, u_max, invert)
-        p: list[float] = [0.0] * n
+        # p[1..n] are the sensors (p[1] = thesis k = 1, the rightmost), p[0] = p[n+1] = 1 the
+        # virtual background neighbours outside the bar (never < thr ≤ 1: no bounds checks)
+        p: list[float] = [1.0] * (n + 2)
         h_edge = 0.5 * n * pitch
         h_quarter = 0.25 * h_edge
         centre = 0.5 * (n - 1)
-        pitch_k = [pitch * (k - 0.5 * (n - 1)) for k in range(n)]   # d(k − ½(n+1)) of 2.4, 0-based k
+        pitch_k = [0.0] + [pitch * (k - 0.5 * (n - 1)) for k in range(n)]   # d(k − ½(n+1)) of 2.4
         h_line, turn = 0.0, 0
         cal_sum = [0] * n
         cal_n = gyro_sum = gyro_n = 0
         gyro_bias = 0.0                         # mean z rate over the calibration (digits)
 
-        # wheel speeds (2.14): a·S1 − b·S0 on the unwrapped counts, one ring index for both wheels
+        # wheel speeds (2.14): a·S1 − b·S0 on the unwrapped counts, one ring index for both wheels.
+        # The counts and the sums S0, S1 are integers kept in floats: exact below 2⁵³ (S1 ≈ m²
+        # counts: 10⁸ km of travel), and the products a·S1, b·S0 are those of the integers.
         m = c.speed_window
         m1 = m - 1
+        m1_f = float(m1)
         mpc = c.metres_per_count
         ws = WheelSpeed(m, dt, mpc)
         a_ls, b_ls = ws.a, ws.b
+        next_head = list(range(1, m)) + [0]
 
         # battery, odometry, map, controllers
         vbat_scale = c.adc_ref_v / c.vbat_adc_max * c.vbat_divider
@@ -154,11 +160,14 @@ class ReferenceFirmware(Firmware):
         offset, v_map, duty_max = c.offset_m, c.mapping_speed_mps, c.duty_max
         spacing, angle_step = c.map_spacing_m, c.map_angle_step_rad
         lost_stop, dv_max = c.lost_stop_s, c.max_accel_mps2 * dt
+        neg_angle_step, neg_dv_max = -angle_step, -dv_max
         curv = LineCurvature()
         pid_kp = scheduled_kp(c.line_kp, c.tuned_offset_m, c.offset_m, c.offset_scheduling)   # 2.20
         pid_ki_half_dt, pid_kd_rate = 0.5 * c.line_ki * dt, c.line_kd / dt
         pid_alpha = dt / (c.line_d_filter_s + dt)
         pid_i_lim, pid_u_lim = c.line_i_limit_mps, c.line_u_limit_mps
+        neg_pid_i_lim, neg_pid_u_lim = -pid_i_lim, -pid_u_lim
+        integrate = pid_ki_half_dt != 0.0       # k_i = 0 (the default): the integral stays exactly 0
         w_kp, w_ki_half_dt = c.wheel_kp, 0.5 * c.wheel_ki * dt
 
         frame = yield
@@ -171,32 +180,34 @@ class ReferenceFirmware(Firmware):
             if calibrating:
                 cal_sum = [0] * n
                 cal_n = gyro_sum = gyro_n = 0
-                normalise = live_normaliser(C, G)     # λ changes every step
+                normalise = live_normaliser(C, G, 1.0)     # λ changes every step
             else:
-                normalise = normaliser(C, G)
+                normalise = normaliser(C, G, 1.0)
             stop = self._stop0
             prof_s, prof_v = self._prof_s, self._prof_v
             prof_last, s_end, s_stop = len(prof_s) - 1, self._s_end, self._s_stop
             prof_i = 0
             t0 = frame.t_us
             prev_l, prev_r = frame.enc_left, frame.enc_right      # rebase: window full of the first reading
-            cnt_l = cnt_r = s0_l = s1_l = s0_r = s1_r = head = 0
-            buf_l, buf_r = [0] * m, [0] * m
+            cnt_l = cnt_r = s0_l = s1_l = s0_r = s1_r = 0.0
+            head = 0
+            buf_l, buf_r = [0.0] * m, [0.0] * m
             x = y = theta = s_r = 0.0
             xl = yl = 0.0
-            seg_T = seg_R = last_s = last_theta = 0.0
+            seg_T = seg_R = last_theta = 0.0
+            last_s = -math.inf                  # the first step stores the first map sample
             v_base = lost_s = 0.0
             pid_integ = pid_d = pid_e_prev = 0.0
             pid_have_prev = False
             i_l = e_prev_l = i_r = e_prev_r = 0.0
-            first = True
             tel.mode, tel.stop_reason = mode, stop
             brake = mode != "idle"
 
             while True:
                 # ------------------------------------------------------ line position, 2.1–2.4
                 p = normalise(frame.adc)                              # 2.1, 2.2
-                ranked = sorted_(p)
+                ranked = p[:]
+                ranked.sort()
                 pmin = ranked[0]
                 if pmin >= thr:                                       # line lost
                     found = crossing = measured = False
@@ -206,43 +217,52 @@ class ReferenceFirmware(Firmware):
                 else:
                     found = True
                     k = lo = hi = p.index(pmin)
-                    while lo > 0 and p[lo - 1] < thr:
+                    while p[lo - 1] < thr:
                         lo -= 1
-                    while hi < n1 and p[hi + 1] < thr:
+                    while p[hi + 1] < thr:
                         hi += 1
-                    if hi - lo < n1 and ranked[hi - lo + 1] < thr:   # more line sensors than this run
-                        lo, hi, k = nearest_run(p, thr, h_line / pitch + centre)
+                    if ranked[hi - lo + 1] < thr:                     # more line sensors than this run
+                        lo, hi, k = nearest_run(p[1:-1], thr, h_line / pitch + centre)
+                        lo, hi, k = lo + 1, hi + 1, k + 1
+                        pmin = p[k]
                     if hi - lo >= max_line:                           # wide reading
                         crossing, measured = True, False
-                        right, left = lo == 0, hi == n1
+                        right, left = lo == 1, hi == n
                         turn = 0 if right == left else (1 if left else -1)
                         h = turn * h_edge if turn else h_line
-                    else:                                             # 2.4, edge: virtual p = 1 outside
+                    else:                                             # 2.4 (p = 1 beyond the edges)
                         crossing, measured, turn = False, True, 0
-                        p_prev = p[k - 1] if k > 0 else 1.0
-                        p_next = p[k + 1] if k < n1 else 1.0
-                        den = p_prev - 2.0 * p[k] + p_next
+                        p_prev, p_next = p[k - 1], p[k + 1]
+                        den = p_prev - 2.0 * pmin + p_next
                         frac = 0.5 * (p_prev - p_next) / den if den > 1e-12 else 0.0
                         h = h_line = pitch * frac + pitch_k[k]
 
                 # ------------------------------------------------------ wheel speeds, 2.14
                 enc = frame.enc_left
-                d_l = ((enc - prev_l + 32768) & 0xFFFF) - 32768     # unwrapped into −32768..32767
+                d_l = enc - prev_l                                  # unwrapped into −32768..32767
                 prev_l = enc
+                if d_l >= 32768:
+                    d_l -= 65536
+                elif d_l < -32768:
+                    d_l += 65536
                 cnt_l += d_l
                 old = buf_l[head]
                 buf_l[head] = cnt_l
-                s1_l += m1 * cnt_l - s0_l + old                     # integer sums: exact in any order
+                s1_l += m1_f * cnt_l - s0_l + old                   # integers: exact in any order
                 s0_l += cnt_l - old
                 enc = frame.enc_right
-                d_r = ((enc - prev_r + 32768) & 0xFFFF) - 32768
+                d_r = enc - prev_r
                 prev_r = enc
+                if d_r >= 32768:
+                    d_r -= 65536
+                elif d_r < -32768:
+                    d_r += 65536
                 cnt_r += d_r
                 old = buf_r[head]
                 buf_r[head] = cnt_r
-                s1_r += m1 * cnt_r - s0_r + old
+                s1_r += m1_f * cnt_r - s0_r + old
                 s0_r += cnt_r - old
-                head = head + 1 if head < m1 else 0
+                head = next_head[head]
                 v_l = a_ls * s1_l - b_ls * s0_l
                 v_r = a_ls * s1_r - b_ls * s0_r
 
@@ -273,8 +293,8 @@ class ReferenceFirmware(Firmware):
                         seg_T += T
                         seg_R += R
                         turned = theta - last_theta
-                        if first or s_r - last_s >= spacing or turned >= angle_step or turned <= -angle_step:
-                            if first:
+                        if s_r - last_s >= spacing or turned >= angle_step or turned <= neg_angle_step:
+                            if last_s == -math.inf:
                                 curv.reset(xl, yl, theta)
                                 k_r = k_l = 0.0
                             else:
@@ -299,84 +319,102 @@ class ReferenceFirmware(Firmware):
                         lost_s += dt
                         if lost_s > lost_stop and not stop:
                             tel.stop_reason = stop = "line_lost"
-                    first = False
-                elif calibrating:
-                    # -------------------------------------------------- calibration, 2.3
-                    for i, u in enumerate(frame.adc):
-                        cal_sum[i] += (u_max - u) if invert else u
-                    cal_n += 1
-                    lam = [cal_n / w if w > 0 else 1.0 for w in cal_sum]
-                    C[:], G[:] = normalisation_terms(lam, u_max, invert)
-                    gyro_sum += frame.gyro[2]
-                    gyro_n += 1
-                    gyro_bias = gyro_sum / gyro_n
-
-                if driving and not stop:
-                    if turn:
-                        v_goal = 0.0                      # right angle / line lost: brake, pivot
-                    dv = v_goal - v_base                  # base speed ramp, 4.2
-                    v_base += dv_max if dv > dv_max else (-dv_max if dv < -dv_max else dv)
-                    # -------------------------------------------------- line PID, 2.16 / 2.20
-                    if measured:
-                        if pid_have_prev:
-                            integ = pid_integ + pid_ki_half_dt * (h + pid_e_prev)
-                            pid_integ = pid_i_lim if integ > pid_i_lim else (
-                                -pid_i_lim if integ < -pid_i_lim else integ)
-                            pid_d += pid_alpha * (pid_kd_rate * (h - pid_e_prev) - pid_d)
-                        pid_e_prev = h
-                    else:
-                        pid_d = 0.0
-                    pid_have_prev = measured
-                    u = pid_kp * h + pid_d + pid_integ
-                    u = pid_u_lim if u > pid_u_lim else (-pid_u_lim if u < -pid_u_lim else u)
-                    vt_l, vt_r = v_base - 0.5 * u, v_base + 0.5 * u
-                    # -------------------------------------------------- wheel PI, 2.15 (trapezoid)
-                    e = vt_l - v_l
-                    cand_l = i_l + w_ki_half_dt * (e + e_prev_l)
-                    e_prev_l = e
-                    y_l = w_kp * e + cand_l
-                    e = vt_r - v_r
-                    cand_r = i_r + w_ki_half_dt * (e + e_prev_r)
-                    e_prev_r = e
-                    y_r = w_kp * e + cand_r
-                    # steering priority: the difference up to ±V_bat, the common part what is left
-                    dif = 0.5 * (y_r - y_l)
-                    com = 0.5 * (y_r + y_l)
-                    dif = vbat if dif > vbat else (-vbat if dif < -vbat else dif)
-                    room = vbat - (dif if dif >= 0.0 else -dif)
-                    com = room if com > room else (-room if com < -room else com)
-                    volt_l, volt_r = com - dif, com + dif
-                    # anti-windup: keep the integrator step unless the cut says it winds up
-                    if volt_l < y_l:
-                        if cand_l < i_l:
+                    if not stop:
+                        if turn:
+                            v_goal = 0.0                      # right angle / line lost: brake, pivot
+                        dv = v_goal - v_base                  # base speed ramp, 4.2
+                        if dv > dv_max:
+                            dv = dv_max
+                        elif dv < neg_dv_max:
+                            dv = neg_dv_max
+                        v_base += dv
+                        # -------------------------------------------------- line PID, 2.16 / 2.20
+                        if measured:
+                            if pid_have_prev:
+                                if integrate:
+                                    pid_integ += pid_ki_half_dt * (h + pid_e_prev)
+                                    if pid_integ > pid_i_lim:
+                                        pid_integ = pid_i_lim
+                                    elif pid_integ < neg_pid_i_lim:
+                                        pid_integ = neg_pid_i_lim
+                                pid_d += pid_alpha * (pid_kd_rate * (h - pid_e_prev) - pid_d)
+                            pid_e_prev = h
+                        else:
+                            pid_d = 0.0
+                        pid_have_prev = measured
+                        u = pid_kp * h + pid_d + pid_integ
+                        if u > pid_u_lim:
+                            u = pid_u_lim
+                        elif u < neg_pid_u_lim:
+                            u = neg_pid_u_lim
+                        half_u = 0.5 * u
+                        vt_l, vt_r = v_base - half_u, v_base + half_u
+                        # -------------------------------------------------- wheel PI, 2.15 (trapezoid)
+                        e = vt_l - v_l
+                        cand_l = i_l + w_ki_half_dt * (e + e_prev_l)
+                        e_prev_l = e
+                        y_l = w_kp * e + cand_l
+                        e = vt_r - v_r
+                        cand_r = i_r + w_ki_half_dt * (e + e_prev_r)
+                        e_prev_r = e
+                        y_r = w_kp * e + cand_r
+                        # steering priority: the difference up to ±V_bat, the common part what is left
+                        dif = 0.5 * (y_r - y_l)
+                        com = 0.5 * (y_r + y_l)
+                        if dif > vbat:
+                            dif = vbat
+                        elif dif < -vbat:
+                            dif = -vbat
+                        room = vbat - (dif if dif >= 0.0 else -dif)
+                        if com > room:
+                            com = room
+                        elif com < -room:
+                            com = -room
+                        volt_l, volt_r = com - dif, com + dif
+                        # anti-windup: keep the integrator step unless the cut says it winds up
+                        if volt_l < y_l:
+                            if cand_l < i_l:
+                                i_l = cand_l
+                        elif volt_l > y_l:
+                            if cand_l > i_l:
+                                i_l = cand_l
+                        else:
                             i_l = cand_l
-                    elif volt_l > y_l:
-                        if cand_l > i_l:
-                            i_l = cand_l
-                    else:
-                        i_l = cand_l
-                    if volt_r < y_r:
-                        if cand_r < i_r:
+                        if volt_r < y_r:
+                            if cand_r < i_r:
+                                i_r = cand_r
+                        elif volt_r > y_r:
+                            if cand_r > i_r:
+                                i_r = cand_r
+                        else:
                             i_r = cand_r
-                    elif volt_r > y_r:
-                        if cand_r > i_r:
-                            i_r = cand_r
+                        k_duty = duty_max / vbat
+                        cmd.duty_left, cmd.duty_right, cmd.brake = round_(volt_l * k_duty), round_(volt_r * k_duty), False
+                        if v_base == 0.0 and fast and s_r >= s_stop:
+                            tel.stop_reason = stop = "map_end"
                     else:
-                        i_r = cand_r
-                    k_duty = duty_max / vbat
-                    cmd.duty_left, cmd.duty_right, cmd.brake = round_(volt_l * k_duty), round_(volt_r * k_duty), False
-                    if v_base == 0.0 and fast and s_r >= s_stop:
-                        tel.stop_reason = stop = "map_end"
+                        u = vt_l = vt_r = v_base = 0.0
+                        cmd.duty_left = cmd.duty_right = 0
+                        cmd.brake = True
                 else:
+                    if calibrating:
+                        # -------------------------------------------------- calibration, 2.3
+                        for i, u in enumerate(frame.adc):
+                            cal_sum[i] += (u_max - u) if invert else u
+                        cal_n += 1
+                        lam = [cal_n / w if w > 0 else 1.0 for w in cal_sum]
+                        C[:], G[:] = normalisation_terms(lam, u_max, invert)
+                        gyro_sum += frame.gyro[2]
+                        gyro_n += 1
+                        gyro_bias = gyro_sum / gyro_n
                     u = vt_l = vt_r = 0.0
-                    if stop:
-                        v_base = 0.0
                     cmd.duty_left = cmd.duty_right = 0
                     cmd.brake = brake
 
                 tel.t_s = ((frame.t_us - t0) & u32) * 1e-6
                 tel.h_m, tel.line_found, tel.crossing = h, found, crossing
-                tel.x_m, tel.y_m, tel.theta_rad, tel.s_m = x, y, theta, s_r
+                tel.x_m, tel.y_m = x, y
+                tel.theta_rad, tel.s_m = theta, s_r
                 tel.line_x_m, tel.line_y_m = xl, yl
                 tel.v_base_mps, tel.u_line_mps = v_base, u
                 tel.v_target_left_mps, tel.v_target_right_mps = vt_l, vt_r

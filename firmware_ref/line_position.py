@@ -29,6 +29,7 @@ the line is to the robot's left. What the thesis leaves open (docs/firmware.md):
 
 from __future__ import annotations
 
+import math
 from operator import mul, sub
 from typing import Callable
 
@@ -50,28 +51,38 @@ def normalisation_terms(lam: list[float], u_max: int, invert: bool) -> tuple[lis
     return [c * g for g in lam], [g if invert else -g for g in lam]
 
 
-def normaliser(C: list[float], G: list[float]) -> Callable[[list[int]], list[float]]:
+def normaliser(C: list[float], G: list[float], edge: float | None = None) -> Callable[[list[int]], list[float]]:
     """``adc ↦ [C_i − G_i u_i]`` (2.1, 2.2) for fixed ``C``, ``G``: the loop unrolled and the
-    constants bound as local defaults. The same operations in the same order as the
-    comprehension, so bit-identical to it, and about twice as fast in CPython (a list
-    of 10 ADC values each control step; docs/firmware.md, Performance). A reading of
-    the wrong length is a ``ValueError``."""
+    constants compiled in. The same operations in the same order as the comprehension,
+    so bit-identical to it (``repr`` of a float reads back exactly), and about twice as
+    fast in CPython (a list of 10 ADC values each control step; docs/firmware.md,
+    Performance). With ``edge`` the list has one more value at each end, ``edge`` (the
+    virtual background neighbours, p = 1, outside the bar). A reading of the wrong
+    length is a ``ValueError``."""
     n = len(C)
     if n != len(G) or n == 0:
         raise ValueError("normaliser: C and G must be non-empty and of the same length")
-    consts = ", ".join(f"c{i}=C[{i}], g{i}=G[{i}]" for i in range(n))
+    values = [float(v) for v in (*C, *G, *(() if edge is None else (edge,)))]
+    if not all(math.isfinite(v) for v in values):
+        return live_normaliser(list(C), list(G), edge)
     reads = ", ".join(f"u{i}" for i in range(n))
-    terms = ", ".join(f"c{i} - g{i} * u{i}" for i in range(n))
-    source = f"def normalise(adc, *, {consts}):\n    {reads}, = adc\n    return [{terms}]\n"
-    namespace = {"C": list(C), "G": list(G)}
+    terms = ", ".join(f"({float(C[i])!r}) - ({float(G[i])!r}) * u{i}" for i in range(n))
+    if edge is not None:
+        terms = f"{float(edge)!r}, {terms}, {float(edge)!r}"
+    source = f"def normalise(adc):\n    {reads}, = adc\n    return [{terms}]\n"
+    namespace: dict = {}
     exec(compile(source, f"<firmware_ref.line_position.normaliser n={n}>", "exec"), namespace)
     return namespace["normalise"]
 
 
-def live_normaliser(C: list[float], G: list[float]) -> Callable[[list[int]], list[float]]:
-    """``adc ↦ [C_i − G_i u_i]`` reading ``C`` and ``G`` at every call (while they change: calibration)."""
-    def normalise(adc: list[int]) -> list[float]:
-        return list(map(sub, C, map(mul, G, adc)))
+def live_normaliser(C: list[float], G: list[float], edge: float | None = None) -> Callable[[list[int]], list[float]]:
+    """As ``normaliser``, reading ``C`` and ``G`` at every call (while they change: calibration)."""
+    if edge is None:
+        def normalise(adc: list[int]) -> list[float]:
+            return list(map(sub, C, map(mul, G, adc)))
+    else:
+        def normalise(adc: list[int]) -> list[float]:
+            return [edge, *map(sub, C, map(mul, G, adc)), edge]
     return normalise
 
 

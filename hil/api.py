@@ -11,7 +11,7 @@ from pathlib import Path
 
 from device_models.track import build_track
 from hil.errors import HilError
-from hil.evaluation import evaluate
+from hil.evaluation import RunEvaluation, evaluate
 from hil.results import run_record
 from hil.runner import RunOutcome, RunPlan, execute
 from hil.scenario import TrackSpec
@@ -28,6 +28,7 @@ class RunReport:
     metrics: dict
     record: dict
     recording: Path | None
+    evaluation: RunEvaluation
 
     @property
     def passed(self) -> bool:
@@ -38,11 +39,32 @@ class RunReport:
         return [v for v in self.verdicts if not v.passed]
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a run. The runner ends the run early and returns; :func:`run_plan`
+    then raises this, with the judged ``report`` of what ran, so that every caller (a batch,
+    the demo, a pytest session) stops as Ctrl-C means instead of going on to the next run.
+    """
+
+    def __init__(self, report: RunReport) -> None:
+        super().__init__(report.outcome.plan.label)
+        self.report = report
+
+    def __reduce__(self):  # from a process-pool worker: a plain KeyboardInterrupt, the trace stays behind
+        return KeyboardInterrupt, self.args
+
+
 def run_plan(plan: RunPlan, recording: Path | None = None) -> RunReport:
-    """Execute one plan, judge it, and write its ``.rrd`` when a path is given."""
+    """Execute one plan, judge it, and write its ``.rrd`` when a path is given.
+
+    Raises :class:`RunInterrupted` (a ``KeyboardInterrupt``) when Ctrl-C ended the run,
+    before writing the recording.
+    """
     outcome = execute(plan)
-    verdicts, metrics, _ = judge(outcome)
-    report = RunReport(outcome, verdicts, metrics, run_record(outcome, verdicts, metrics, None), None)
+    evaluation = evaluate(outcome)
+    verdicts, metrics = judge(outcome, evaluation)
+    report = RunReport(outcome, verdicts, metrics, run_record(outcome, verdicts, metrics, None), None, evaluation)
+    if outcome.interrupted:
+        raise RunInterrupted(report)
     if recording is not None:
         record_run(report, recording)
     return report
@@ -56,7 +78,7 @@ def record_run(report: RunReport, path: Path) -> Path:
     """
     from hil.recording import write_recording
 
-    path = write_recording(report.outcome, evaluate(report.outcome), report.verdicts, Path(path))
+    path = write_recording(report.outcome, report.evaluation, report.verdicts, Path(path))
     report.recording = path
     report.record["recording"] = str(path)
     return path

@@ -69,14 +69,6 @@ class RunEvaluation:
             "corner_speed_mps": self.corner_speed_mps,
         }
 
-    def curves(self) -> dict[str, np.ndarray]:
-        out = {}
-        if self.mapping_error is not None:
-            out["mapping_error_s_m"] = self.map_s
-            out["mapping_error_m"] = self.mapping_error
-            out["shape_error_m"] = self.shape_error
-        return out
-
 
 def evaluate(outcome) -> RunEvaluation:
     trace, track = outcome.trace, outcome.track

@@ -17,7 +17,6 @@ import pytest
 from hil.errors import HilError
 
 _RECORD_KEY = "hil_record"
-_PENDING: list[dict] = []  # result records of finished items, on the controller
 
 
 def pytest_addoption(parser) -> None:
@@ -33,12 +32,31 @@ def pytest_addoption(parser) -> None:
 
 def pytest_configure(config) -> None:
     config.addinivalue_line("markers", "hil: a scenario run of the HIL rig")
+    _collect_scenario_dirs(config)
+    if config.getoption("hil_results") and not hasattr(config, "workerinput"):
+        config.pluginmanager.register(_ResultsWriter(config), "hil-results-writer")
 
 
 def _scenario_dirs(config) -> list[Path]:
     cli = config.getoption("hil_scenarios")
     dirs = [Path(d) for d in cli] if cli else list(config.getini("hil_scenarios"))
     return [d.resolve() for d in dirs]
+
+
+def _collect_scenario_dirs(config) -> None:
+    """Make pytest visit the scenario folders even when they lie outside its arguments/testpaths.
+
+    Folders given with ``--hil-scenarios`` always are; the ini folders only when no
+    explicit test paths were given (``pytest tests/test_x.py`` runs just that file).
+    """
+    if not config.getoption("hil_scenarios") and config.args_source == pytest.Config.ArgsSource.ARGS:
+        return
+    base = Path(config.invocation_params.dir)
+    covered = [(base / arg.split("::")[0]).resolve() for arg in config.args]
+    for folder in _scenario_dirs(config):
+        if not any(folder.is_relative_to(c) for c in covered):
+            config.args.append(str(folder))
+            covered.append(folder)
 
 
 def pytest_collect_file(parent, file_path: Path):
@@ -105,22 +123,32 @@ class ScenarioItem(pytest.Item):
         return self.path, 0, f"scenario {self.plan.label}"
 
 
-def pytest_runtest_logreport(report) -> None:
-    """Collect result records on the controller (works across pytest-xdist workers)."""
-    if report.when != "call":
-        return
-    for key, value in getattr(report, "user_properties", ()):
-        if key == _RECORD_KEY:
-            _PENDING.append(json.loads(value))
+class _ResultsWriter:
+    """Collects the result records of one session on the controller (records come back from
+    pytest-xdist workers in the reports' ``user_properties``) and writes ``--hil-results``.
 
+    One per config, so that two sessions in one process (``pytest.main`` twice, pytester
+    inline runs) never mix their runs.
+    """
 
-def pytest_sessionfinish(session) -> None:
-    path = session.config.getoption("hil_results")
-    if not path or hasattr(session.config, "workerinput"):
-        return
-    from hil.results import write_results
+    def __init__(self, config) -> None:
+        self.path = Path(config.invocation_params.dir, config.getoption("hil_results"))  # tests may chdir
+        self.records: list[dict] = []
 
-    write_results(Path(path), list(_PENDING), complete=session.shouldstop is False and session.shouldfail is False)
+    def pytest_runtest_logreport(self, report) -> None:
+        if report.when != "call":
+            return
+        for key, value in getattr(report, "user_properties", ()):
+            if key == _RECORD_KEY:
+                self.records.append(json.loads(value))
+
+    @pytest.hookimpl(trylast=True)
+    def pytest_sessionfinish(self, session, exitstatus) -> None:
+        from hil.results import write_results
+
+        complete = (exitstatus not in (pytest.ExitCode.INTERRUPTED, pytest.ExitCode.INTERNAL_ERROR)
+                    and not session.shouldstop and not session.shouldfail)
+        write_results(self.path, self.records, complete=complete)
 
 
 @pytest.fixture

@@ -140,9 +140,11 @@ def execute(plan: RunPlan, track: Track | None = None, target: Target | None = N
     try:
         identity = target.open(FirmwareConfig.from_scenario(scenario, plan.offset_mm))
         phases = {"mapping": ["mapping"], "fast": ["fast"], "both": ["mapping", "fast"]}[scenario.run.mode]
+        phase, lap_start = "calibrate", world.truth.t_s
         _calibrate(world, target, recorder, start, scenario)
         for phase in phases:
             world.reset(*start)
+            lap_start = world.truth.t_s
             lap = _drive_lap(phase, world, target, recorder, track, scenario)
             laps.append(lap)
             target.set_mode("idle")
@@ -150,6 +152,7 @@ def execute(plan: RunPlan, track: Track | None = None, target: Target | None = N
                 break
     except KeyboardInterrupt:
         interrupted = True
+        laps.append(LapResult(phase, False, "interrupted", lap_start, world.truth.t_s, 0))
     finally:
         maps = {}
         if not interrupted:

@@ -290,6 +290,8 @@ class RunSpec(Strict):
             raise ValueError("seed count must be ≥ 1")
         if isinstance(v, list) and not v:
             raise ValueError("seed list is empty")
+        if isinstance(v, list) and any(seed < 0 for seed in v):
+            raise ValueError("seeds must be ≥ 0")
         return v
 
 

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from hil.evaluation import evaluate
+from hil.evaluation import RunEvaluation, evaluate
 
 G = 9.81
 
@@ -92,9 +92,12 @@ SPEC_NAMES = ("right_angle_oscillation", "mapping_error", "shape_error", "map_le
 
 
 # --------------------------------------------------------------------------- judging a run
-def judge(outcome) -> tuple[list[Verdict], dict[str, float], dict[str, np.ndarray]]:
-    """Verdicts of every spec the scenario names, the run's metrics and its error curves."""
-    ev = evaluate(outcome)
+def judge(outcome, ev: RunEvaluation | None = None) -> tuple[list[Verdict], dict[str, float]]:
+    """Verdicts of every spec the scenario names and the run's metrics.
+
+    ``ev`` is the run's evaluation when the caller already has it.
+    """
+    ev = ev or evaluate(outcome)
     specs = outcome.plan.loaded.scenario.specs
     verdicts: list[Verdict] = []
     if specs.right_angle_oscillation:
@@ -124,7 +127,7 @@ def judge(outcome) -> tuple[list[Verdict], dict[str, float], dict[str, np.ndarra
         reason = last.stop_reason if last else "not started"
         verdicts.append(Verdict("lap_completed", reason, False, 0.0, 1.0, "lap",
                                 float(ev.progress_m), float(last.t_end_s) if last else None))
-    return verdicts, ev.metrics(), ev.curves()
+    return verdicts, ev.metrics()
 
 
 def _right_angles(ev, spec) -> list[Verdict]:

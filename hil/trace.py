@@ -64,6 +64,7 @@ class TraceRecorder:
         self._lateral: list[float] = []
         self._gyro: list[int] = []
         self._phase: list[int] = []
+        self._n_sensors = 0
 
     def recorder(self, phase: str, world, frame, target):
         """Return the per-step ``record(cmd, progress_m)`` closure for one phase (hot path).
@@ -72,6 +73,7 @@ class TraceRecorder:
         track since the lap started.
         """
         phase_id = PHASES.index(phase)
+        self._n_sensors = len(frame.adc)
         truth_of, frame_of, command_of, telemetry_of = self._getters
         truth, adc, lateral, gyro = world.truth, frame.adc, world.truth.sensor_lateral_m, frame.gyro
         put, put_adc, put_lat, put_gyro, put_phase = (
@@ -91,9 +93,12 @@ class TraceRecorder:
         return record
 
     def finish(self, maps: dict[str, Any], meta: dict[str, Any]) -> Trace:
-        n = len(self._phase)
+        """Columns of every complete row (Ctrl-C may have cut the last one short)."""
         widths = [len(names) for names in self._GROUPS]
-        values = np.array(self._values, dtype=float).reshape(n, sum(widths) + 1)
+        width, k = sum(widths) + 1, self._n_sensors
+        n = min(len(self._phase), len(self._values) // width, len(self._gyro) // 3,
+                len(self._adc) // k if k else 0, len(self._lateral) // k if k else 0)
+        values = np.array(self._values[:n * width], dtype=float).reshape(n, width)
         columns, start = [], 0
         for names, width in zip(self._GROUPS, widths):
             columns.append({name: values[:, start + i] for i, name in enumerate(names)})
@@ -101,13 +106,13 @@ class TraceRecorder:
         truth, frame, command, telemetry = columns
         return Trace(
             step=np.arange(n),
-            phase=np.array(self._phase, dtype=np.int8),
+            phase=np.array(self._phase[:n], dtype=np.int8),
             progress_m=values[:, start],
             truth=truth,
             frame=frame,
-            adc=np.array(self._adc, dtype=np.uint16).reshape(n, -1),
-            sensor_lateral_m=np.array(self._lateral, dtype=float).reshape(n, -1),
-            gyro=np.array(self._gyro, dtype=np.int16).reshape(n, 3),
+            adc=np.array(self._adc[:n * k], dtype=np.uint16).reshape(n, k),
+            sensor_lateral_m=np.array(self._lateral[:n * k], dtype=float).reshape(n, k),
+            gyro=np.array(self._gyro[:n * 3], dtype=np.int16).reshape(n, 3),
             command=command,
             telemetry=telemetry,
             maps=maps,

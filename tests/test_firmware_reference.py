@@ -89,7 +89,7 @@ def test_calibration_lambda_and_gyro_bias():
     assert fw._state["gyro_bias"] == pytest.approx(57.0)
     plant.line(False)
     fw.step(plant.frame)
-    assert fw._state["p"] == pytest.approx([1.0] * 10)
+    assert fw._state["p"][1:-1] == pytest.approx([1.0] * 10)
 
 
 def test_command_path_duty_is_voltage_over_measured_battery():

@@ -245,7 +245,7 @@ def test_real_short_run_end_to_end(tmp_path):
         "specs": {"mapping_error": {}, "stays_on_line": {}},
     }))
     outcome = runner.execute(runner.RunPlan(load_scenario(scenario_file), 125.0, 1))
-    verdicts, _, _ = judge(outcome)
+    verdicts, _ = judge(outcome)
     path = write_recording(outcome, evaluate(outcome), verdicts, tmp_path / "e2e.rrd")
     rows = _rows(_chunks(path))
     assert rows["/plots/adc"] == rows["/plots/line"] == len(outcome.trace) > 0

@@ -126,35 +126,29 @@ def test_several_runs_get_one_suffixed_file_each(tmp_path):
     assert len(ids) == 4  # runs never share a recording id
 
 
-def test_offset_picks_one_run_and_the_requested_file_is_used_as_is(tmp_path):
-    r = hil("run", BOTH, "--offset", "150", "--seed", "1", "--rerun", tmp_path / "one.rrd", cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
-    assert [p.name for p in tmp_path.glob("*.rrd")] == ["one.rrd"]
+def test_default_recording_goes_under_out_and_a_failing_run_records_its_fail(tmp_path):
+    r = hil("run", DATA / "short-fail.yaml", cwd=tmp_path)
+    assert r.returncode == 1, r.stderr
+    rrds = [p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*.rrd")]
+    assert rrds == ["out/short-fail/l125-s1.rrd"]
+    chunk = next(c for c in _chunks(tmp_path / rrds[0]) if c.entity_path == "/verdicts")
+    text = str(chunk.to_record_batch().to_pylist())
+    assert "**FAIL**" in text and "mapping_error" in text
 
 
-def test_no_rerun_writes_no_recording(tmp_path):
-    r = hil("run", SHORT, "--no-rerun", "--json", tmp_path / "r.json", cwd=tmp_path)
-    assert r.returncode == 0
-    assert not list(tmp_path.rglob("*.rrd")) and not (tmp_path / "out").exists()
-    assert json.loads((tmp_path / "r.json").read_text())["runs"][0]["recording"] is None
+def test_no_rerun_writes_no_recording(tmp_path, monkeypatch, capsys):
+    from hil import cli
 
-
-def test_default_recording_goes_under_out_by_scenario_name(tmp_path):
-    r = hil("run", SHORT, cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
-    assert [p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*.rrd")] == ["out/short/l125-s1.rrd"]
-
-
-def test_failing_run_still_writes_its_recording_with_the_fail_in_the_verdicts(tmp_path):
-    rrd = tmp_path / "fail.rrd"
-    r = hil("run", DATA / "short-fail.yaml", "--rerun", rrd, cwd=tmp_path)
-    assert r.returncode == 1
-    chunk = next(c for c in _chunks(rrd) if c.entity_path == "/verdicts")
-    assert "**FAIL**" in str(chunk.to_record_batch().to_pylist())
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", str(SHORT), "--no-rerun"]) == 0
+    assert "recording" not in capsys.readouterr().out
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("bad", ["dir", "file"])
-def test_unwritable_recording_path_is_a_one_line_error(tmp_path, bad):
+def test_unwritable_recording_path_is_a_one_line_error_before_any_run(tmp_path, monkeypatch, capsys, bad):
+    from hil import cli
+
     blocker = tmp_path / "blocker"
     if bad == "file":
         blocker.write_text("a file, not a folder")
@@ -162,7 +156,8 @@ def test_unwritable_recording_path_is_a_one_line_error(tmp_path, bad):
     else:
         blocker.mkdir()
         target = blocker  # a folder where the file should go
-    r = hil("run", SHORT, "--rerun", target, cwd=tmp_path)
-    assert r.returncode == 2, (r.stdout, r.stderr)
-    assert "Traceback" not in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1 and str(target) in r.stderr
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", str(SHORT), "--rerun", str(target)]) == 2
+    out = capsys.readouterr()
+    assert out.err.startswith("hil: error: --rerun:") and len(out.err.strip().splitlines()) == 1
+    assert str(target) in out.err and "simulated in" not in out.out

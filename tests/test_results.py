@@ -153,8 +153,9 @@ def test_ctrl_c_mid_run_exits_130_and_writes_an_incomplete_file(tmp_path, monkey
     assert last["completed"] is False and last["passed"] is False
     assert (last["offset_mm"], last["seed"]) == [(100.0, 1), (100.0, 2), (150.0, 1)][run_index]
     assert last["timing"]["steps"] == after_steps
-    phases = [lap["phase"] for lap in last["laps"]]
-    assert phases == {"calibrate": [], "mapping": [], "fast": ["mapping"]}[phase]
+    phases = [(lap["phase"], lap["stop_reason"]) for lap in last["laps"]]
+    done = {"calibrate": [], "mapping": [], "fast": [("mapping", "lap_done")]}[phase]
+    assert phases == done + [(phase, "interrupted")]
     failed = [s for s in last["specs"] if not s["passed"]]
     assert failed and json.dumps(doc, allow_nan=False)
     # every run that finished has its recording, the interrupted one too (what it did so far)
@@ -185,6 +186,60 @@ def test_ctrl_c_while_a_recording_is_written_keeps_the_finished_run(tmp_path, mo
     assert first["completed"] and second["completed"] and second["passed"]
     assert first["recording"] and second["recording"] is None
     assert sorted(p.name for p in tmp_path.glob("*.rrd")) == ["rec-l100-s1.rrd"]
+
+
+def test_run_plan_raises_on_ctrl_c_with_the_report_of_what_ran(tmp_path, monkeypatch):
+    """Callers (demo, pytest items, the hil_run fixture) stop instead of going on to the next run."""
+    from hil.api import RunInterrupted, run_plan
+    from hil.runner import expand_runs
+    from hil.scenario_loader import load_scenario
+
+    _interrupt_run(monkeypatch, 0, 1000)
+    [plan] = expand_runs(load_scenario(SHORT))
+    with pytest.raises(KeyboardInterrupt) as info:
+        run_plan(plan, tmp_path / "never.rrd")
+    assert isinstance(info.value, RunInterrupted)
+    report = info.value.report
+    assert report.outcome.interrupted and not report.passed
+    assert report.record["completed"] is False and report.record["timing"]["steps"] == 1000
+    assert not list(tmp_path.iterdir())  # no recording of a run the user stopped
+    import pickle
+
+    back = pickle.loads(pickle.dumps(info.value))  # e.g. from a process-pool worker of the demo
+    assert type(back) is KeyboardInterrupt and back.args == (plan.label,)
+
+
+def test_ctrl_c_before_the_first_step_exits_130(tmp_path, monkeypatch, capsys):
+    _interrupt_run(monkeypatch, 0, 0)  # Ctrl-C at the very first step, before anything is recorded
+    out = tmp_path / "r.json"
+    assert cli.main(["run", str(SHORT), "--json", str(out), "--no-rerun"]) == 130
+    [run] = json.loads(out.read_text())["runs"]
+    assert run["completed"] is False and run["timing"]["steps"] == 0
+
+
+class _InterruptingTelemetry(_InterruptingTarget):
+    """Ctrl-C while the trace recorder reads the telemetry of step ``after``: mid-record."""
+
+    @property
+    def telemetry(self):
+        self._left -= 1
+        if self._left < 0:
+            raise KeyboardInterrupt
+        return self._inner.telemetry
+
+    def step(self, frame):
+        return self._inner.step(frame)
+
+
+def test_ctrl_c_while_a_step_is_recorded_exits_130(tmp_path, monkeypatch, capsys):
+    import hil.runner
+    from hil.targets import make_target
+
+    monkeypatch.setattr(hil.runner, "make_target", lambda spec: _InterruptingTelemetry(make_target(spec), 700))
+    out = tmp_path / "r.json"
+    assert cli.main(["run", str(SHORT), "--json", str(out), "--no-rerun"]) == 130
+    [run] = json.loads(out.read_text())["runs"]
+    assert run["completed"] is False and run["timing"]["steps"] == 700
 
 
 def test_ctrl_c_before_the_first_run_ends_leaves_no_half_file(tmp_path, monkeypatch):
@@ -230,17 +285,22 @@ def test_sigint_to_hil_run_leaves_no_file_or_a_valid_incomplete_one(tmp_path, re
 
 
 def test_sigint_during_start_up_is_an_interruption_not_a_traceback(tmp_path):
-    """Ctrl-C in the first half second, while the command modules import."""
+    """Ctrl-C in the first second, while the command modules import (``-X importtime`` shows when)."""
     out = tmp_path / "results.json"
-    p = subprocess.Popen([sys.executable, "-m", "hil.cli", "run", str(MANY), "--json", str(out), "--no-rerun"],
-                         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(0.3)
-    p.send_signal(signal.SIGINT)
-    _, stderr = p.communicate(timeout=30)
-    # 130 from the CLI; -SIGINT only if the signal beat the interpreter to `hil.cli.main`
-    assert p.returncode in (130, -signal.SIGINT), stderr
-    if p.returncode == 130:
-        assert "Traceback" not in stderr
+    p = subprocess.Popen([sys.executable, "-X", "importtime", "-m", "hil.cli", "run", str(MANY), "--json", str(out),
+                          "--no-rerun"], cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        for line in p.stderr:
+            if line.rstrip().endswith("| hil.scenario_loader"):  # imported by the first command module, in main()
+                break
+        p.send_signal(signal.SIGINT)
+        _, stderr = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert p.returncode == 130, stderr[-2000:]
+    assert "Traceback" not in stderr and stderr.rstrip().endswith("hil: interrupted")
     assert not out.exists() or json.loads(out.read_text())["complete"] is False
     assert _leftovers(tmp_path) == []
 

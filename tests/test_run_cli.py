@@ -86,50 +86,78 @@ def _bad_points(tmp_path: Path) -> Path:
     return _file(tmp_path / "bad.csv", "x_mm,y_mm\n0,0\n100,abc\n200,0\n")
 
 
+# the bad inputs, each through a real subprocess
 BAD_INPUT = {
     "missing scenario": (lambda tmp: ["run", tmp / "nowhere.yaml"], "nowhere.yaml"),
     "malformed scenario": (lambda tmp: ["run", Path(__file__).parent / "data" / "bad" / "yaml_syntax.yaml"],
                            "YAML syntax error"),
+    "unknown target": (lambda tmp: ["run", SHORT, "--target", "nope"], "unknown target 'nope'"),
+    "offset outside the rail": (lambda tmp: ["run", SHORT, "--offset", "500"], "outside the bar's rail"),
+    "track missing": (lambda tmp: ["run", SHORT, "--track", tmp / "nowhere.tsv"], "no such file"),
+    "track bad point file": (lambda tmp: ["run", SHORT, "--track", _bad_points(tmp)], "bad.csv:3"),
+    "seed not a number": (lambda tmp: ["run", SHORT, "--seed", "abc"], "invalid int value: 'abc'"),
+}
+# more of them, in process (``hil.cli.main``): the same code path without the start-up second each
+MORE_BAD_INPUT = {
     "base file": (lambda tmp: ["run", Path(__file__).parents[1] / "scenarios" / "base" / "thesis-robot.yaml"],
                   "base file"),
     "scenario is a folder": (lambda tmp: ["run", tmp], "cannot read"),
-    "unknown target": (lambda tmp: ["run", SHORT, "--target", "nope"], "unknown target 'nope'"),
     "ref with options": (lambda tmp: ["run", SHORT, "--target", "ref:fast"], "takes no options"),
-    "offset above the rail": (lambda tmp: ["run", SHORT, "--offset", "500"], "outside the bar's rail"),
     "offset below the rail": (lambda tmp: ["run", SHORT, "--offset", "-5"], "outside the bar's rail"),
     "offset nan": (lambda tmp: ["run", SHORT, "--offset", "nan"], "--offset"),
-    "track missing": (lambda tmp: ["run", SHORT, "--track", tmp / "nowhere.tsv"], "no such file"),
-    "track bad point file": (lambda tmp: ["run", SHORT, "--track", _bad_points(tmp)], "bad.csv:3"),
+    "offset not a number": (lambda tmp: ["run", SHORT, "--offset", "wide"], "invalid float value"),
     "track unknown kind": (lambda tmp: ["run", SHORT, "--track", _file(tmp / "track.json", "{}")],
                            "neither a scenario"),
-    "seed not a number": (lambda tmp: ["run", SHORT, "--seed", "abc"], "invalid int value: 'abc'"),
+    "track empty point file": (lambda tmp: ["run", SHORT, "--track", _file(tmp / "e.csv", "")], "no header"),
+    "track of a base file": (lambda tmp: ["run", SHORT, "--track", Path(__file__).parents[1] / "scenarios" / "base"
+                                          / "thesis-robot.yaml"], "base file"),
     "seed negative": (lambda tmp: ["run", SHORT, "--seed", "-1"], "--seed"),
-    "offset not a number": (lambda tmp: ["run", SHORT, "--offset", "wide"], "invalid float value"),
     "rerun and no-rerun": (lambda tmp: ["run", SHORT, "--rerun", tmp / "x.rrd", "--no-rerun"], "not allowed"),
 }
+
+
+def _check_bad(code: int, stdout: str, stderr: str, expected: str) -> None:
+    assert code == 2, (stdout, stderr)
+    assert "Traceback" not in stderr and "Traceback" not in stdout
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith(("hil: error:", "hil run: error:")), lines[0]
+    assert expected in lines[0]
+    assert "PASS" not in stdout
+
+
+def _bad_args(tmp_path: Path, make_args) -> list[str]:
+    args = make_args(tmp_path)
+    if "--rerun" not in args:
+        args.append("--no-rerun")
+    return [*map(str, args), "--json", str(tmp_path / "results" / "r.json")]
 
 
 @pytest.mark.parametrize("case", BAD_INPUT, ids=list(BAD_INPUT))
 def test_bad_input_exits_2_with_a_one_line_message(tmp_path, case):
     make_args, expected = BAD_INPUT[case]
-    args = make_args(tmp_path)
-    if "--rerun" not in args:
-        args.append("--no-rerun")
+    args = _bad_args(tmp_path, make_args)
+    before = set(tmp_path.rglob("*"))
     r = hil(*args, cwd=tmp_path)
-    assert r.returncode == 2, (r.stdout, r.stderr)
-    assert "Traceback" not in r.stderr and "Traceback" not in r.stdout
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1, r.stderr
-    assert lines[0].startswith(("hil: error:", "hil run: error:")), lines[0]
-    assert expected in lines[0]
-    assert "PASS" not in r.stdout and not (tmp_path / "out").exists()
+    _check_bad(r.returncode, r.stdout, r.stderr, expected)
+    assert set(tmp_path.rglob("*")) == before  # no results file, no recording, no folder
 
 
-def test_bad_input_writes_no_results_file(tmp_path):
-    out = tmp_path / "results.json"
-    r = hil("run", SHORT, "--offset", "999", "--json", out, "--no-rerun", cwd=tmp_path)
-    assert r.returncode == 2
-    assert not out.exists() and list(tmp_path.iterdir()) == []
+@pytest.mark.parametrize("case", MORE_BAD_INPUT, ids=list(MORE_BAD_INPUT))
+def test_more_bad_input_exits_2_with_a_one_line_message(tmp_path, monkeypatch, capsys, case):
+    from hil import cli
+
+    make_args, expected = MORE_BAD_INPUT[case]
+    args = _bad_args(tmp_path, make_args)
+    monkeypatch.chdir(tmp_path)
+    before = set(tmp_path.rglob("*"))
+    try:
+        code = cli.main(args)
+    except SystemExit as exit_:  # argparse
+        code = exit_.code
+    out = capsys.readouterr()
+    _check_bad(code, out.out, out.err, expected)
+    assert set(tmp_path.rglob("*")) == before
 
 
 def test_no_scenario_argument_exits_2_with_one_line(tmp_path):
@@ -192,6 +220,7 @@ def test_json_has_every_documented_field_and_one_run_per_offset_and_seed(tmp_pat
         spec = {(s["name"], s["measurement"]): s for s in run["specs"]}
         assert math.isclose(spec["mapping_error", "mean_mm"]["value"], m["mapping_error_mean_mm"])
         assert spec["mapping_error", "max_mm"]["where_s_m"] is not None
+    assert not list(tmp_path.rglob("*.rrd")) and not (tmp_path / "out").exists()  # --no-rerun: no recording
     # the printed tables agree with the file: one PASS table per run
     assert r.stdout.count("short-both[") == 4
     assert len({json.dumps(run["metrics"], sort_keys=True) for run in runs}) == 4  # every run is its own
@@ -199,10 +228,13 @@ def test_json_has_every_documented_field_and_one_run_per_offset_and_seed(tmp_pat
 
 def test_offset_and_seed_pick_one_run(tmp_path):
     out = tmp_path / "one.json"
-    r = hil("run", BOTH, "--offset", "150", "--seed", "2", "--json", out, "--no-rerun", cwd=tmp_path)
+    r = hil("run", BOTH, "--offset", "150", "--seed", "2", "--json", out, "--rerun", tmp_path / "one.rrd",
+            cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     [run] = read_json(out)["runs"]
     assert (run["offset_mm"], run["seed"]) == (150.0, 2)
+    # one run: the requested recording file is used as is, without a suffix
+    assert [p.name for p in tmp_path.glob("*.rrd")] == ["one.rrd"] and run["recording"] == str(tmp_path / "one.rrd")
     assert r.stdout.count("short-both[") == 1 and "short-both[l=150mm,seed=2,ref]" in r.stdout
 
 
@@ -309,3 +341,38 @@ def test_same_seed_in_two_processes_gives_identical_results_and_another_seed_dif
     assert a == b  # exactly, every float
     assert a["metrics"] != c["metrics"]
     assert a["metrics"]["mapping_error_mean_mm"] != c["metrics"]["mapping_error_mean_mm"]
+
+
+@pytest.mark.parametrize("bad", ["folder", "under a file"])
+def test_unwritable_json_path_is_a_one_line_error_before_any_run(tmp_path, monkeypatch, capsys, bad):
+    from hil import cli
+
+    blocker = tmp_path / "blocker"
+    if bad == "folder":
+        blocker.mkdir()
+        target = blocker
+    else:
+        blocker.write_text("a file, not a folder")
+        target = blocker / "sub" / "r.json"
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", str(SHORT), "--json", str(target), "--no-rerun"]) == 2
+    out = capsys.readouterr()
+    assert out.err.startswith("hil: error: --json:") and len(out.err.strip().splitlines()) == 1
+    assert "simulated in" not in out.out  # refused before running
+
+
+def test_with_track_reads_a_robotrace_point_file():
+    from hil.api import with_track
+    from hil.scenario_loader import load_scenario
+
+    tsv = Path(__file__).parents[1] / "scenarios" / "tracks" / "robotrace" / "2020shorttrack.tsv"
+    swapped = with_track(load_scenario(PLACED), tsv)
+    assert swapped.track.length_m == pytest.approx(10.91, abs=0.01)
+    assert swapped.track.start_pose() == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)  # the file's own start
+    assert Path(swapped.scenario.track.file) == tsv.resolve()
+
+
+def test_negative_seed_in_a_scenario_is_bad_input(tmp_path):
+    scenario = _file(tmp_path / "neg.yaml", f"schema_version: 1\nname: neg\nextends: {SHORT}\nrun: {{seeds: [-1]}}\n")
+    r = hil("run", scenario, "--no-rerun", cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr[-500:]

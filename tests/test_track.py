@@ -302,3 +302,81 @@ def test_cursor_is_exact_on_random_polylines(tmp_path, seed):
     within = truth <= 0.05
     np.testing.assert_allclose(got[within], lateral[within], atol=1e-12)
     assert np.isinf(got[~within]).all()
+
+
+# --------------------------------------------------------------------------- the bar query
+def bar_poses(track, n, seed, step_m=0.0005):
+    """A 10-sensor bar (12 mm pitch) weaving along the course: (centre x, y, cos θ, sin θ) per step."""
+    rng = np.random.default_rng(seed)
+    s = (np.arange(n) * step_m + rng.uniform(0.0, track.length_m)) % track.length_m if track.closed else \
+        np.linspace(0.0, track.length_m, n)
+    x, y, th = track.pose_at(s)
+    phase = rng.uniform(0.0, 2.0 * np.pi, 2)
+    weave = 0.03 * np.sin(2.0 * np.pi * s / 0.35 + phase[0])  # up to ±30 mm off the line
+    yaw = th + math.radians(25.0) * np.sin(2.0 * np.pi * s / 0.5 + phase[1])  # and ±25° across it
+    return np.column_stack([x - weave * np.sin(th), y + weave * np.cos(th), np.cos(yaw), np.sin(yaw)])
+
+
+OFFSETS = [(i - 4.5) * 0.012 for i in range(10)]
+
+
+def check_bar(track, poses, reach_m=None):
+    """nearest_bar against nearest (point by point) and project; the near range holds every near sensor."""
+    cursor = track.cursor() if reach_m is None else track.cursor(reach_m=reach_m)
+    single = track.cursor() if reach_m is None else track.cursor(reach_m=reach_m)
+    lateral, s = [0.0] * 10, [0.0] * 10
+    got, centres, pts = [], [], []
+    for xb, yb, c, sn in poses.tolist():
+        lat_c, s_c, first, stop = cursor.nearest_bar(xb, yb, c, sn, OFFSETS, lateral, s, 0.0125)
+        assert 0 <= first <= stop <= 10
+        assert all(not abs(a) < 0.0125 for k, a in enumerate(lateral) if not first <= k < stop)
+        got.append(list(zip(lateral, s)))
+        centres.append((lat_c, s_c, *single.nearest(xb, yb)))
+        pts += [(xb - o * sn, yb + o * c) for o in OFFSETS]
+    got, centres, pts = np.array(got).reshape(-1, 2), np.array(centres), np.array(pts)
+    point_by_point = np.array([single.nearest(x, y) for x, y in pts.tolist()])
+    np.testing.assert_allclose(got, point_by_point, atol=1e-12)  # inf and nan in the same places too
+    np.testing.assert_allclose(centres[:, :2], centres[:, 2:], atol=1e-12)
+    lat, _ = track.project(pts)  # exact to the polyline (see test_cursor_agrees_with_project_and_brute_force)
+    within = np.abs(lat) <= cursor.reach_m
+    np.testing.assert_allclose(got[within, 0], lat[within], atol=1e-12)
+    assert np.isinf(got[~within, 0]).all()
+    return got
+
+
+def test_nearest_bar_on_arcs_corners_and_straights(loop):
+    """The segment loop: polar lookups on its arcs, lines across its cut straights, its right angles."""
+    got = check_bar(loop, bar_poses(loop, 3000, seed=1, step_m=0.0015))
+    assert np.isfinite(got[:, 0]).mean() > 0.99
+
+
+@pytest.mark.parametrize("name", ["2025alljapan", "2018student"])
+def test_nearest_bar_on_point_files(robotrace, name):
+    check_bar(robotrace[name], bar_poses(robotrace[name], 1200, seed=2, step_m=0.004))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_nearest_bar_on_random_polylines(tmp_path, seed):
+    """Sharp turns, reversals and self-crossings, and a short reach: beyond it, inf."""
+    rng = np.random.default_rng(seed)
+    turn = rng.normal(0.0, 0.6, 120)
+    turn[rng.random(120) < 0.1] = rng.choice([-math.pi / 2, math.pi / 2, 2.5, -2.5])
+    heading = np.cumsum(turn)
+    step = rng.uniform(1.0, 60.0, 120)
+    xy = np.cumsum(np.column_stack([step * np.cos(heading), step * np.sin(heading)]), axis=0)
+    track = points_track(tmp_path, xy, closed=seed % 2 == 1)
+    check_bar(track, bar_poses(track, 1000, seed, step_m=0.002), reach_m=0.05)
+
+
+def test_bar_query_structures_of_a_segment_course(loop):
+    """Both 100 mm arcs get a polar lookup; a straight cut into 50 mm pieces is one line where its clearances agree."""
+    index = loop.cursor()._index
+    runs = {id(r): r for r in index.arcs if r is not None}
+    assert len(runs) == 2
+    assert all(r[6] == 26 for r in runs.values())  # 28 chords each, less the two end ones
+    longest = max(index.lines, key=lambda line: len(line[12]))
+    assert len(longest[12]) == 18 and longest[4] == pytest.approx(0.9)  # the first straight, but its two ends
+    for line in index.lines:
+        members = index.records[line[11]:line[11] + len(line[12])]
+        assert all(index.lines[r[11]] is line for r in members)
+        assert all(r[7:9] == line[7:9] for r in members)

@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from hil.api import RunReport, record_run, run_plan, with_track
+from hil.api import RunInterrupted, RunReport, record_run, run_plan, with_track
 from hil.errors import HilError
 from hil.results import write_results
 from hil.runner import RunPlan, expand_runs
@@ -45,6 +45,19 @@ def recording_path(plan: RunPlan, requested: Path | None, several: bool) -> Path
     return requested.with_name(f"{requested.stem}-{stem}{requested.suffix or '.rrd'}") if several else requested
 
 
+def check_output(option: str, path: Path | None) -> None:
+    """Fail before any run (exit 2, one line) when an output file cannot go where it is asked to."""
+    if path is None:
+        return
+    if path.is_dir():
+        raise HilError(f"{option}: '{path}' is a folder, expected a file name")
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent  # the nearest folder that exists; the missing ones are created on writing
+    if not parent.is_dir():
+        raise HilError(f"{option}: cannot write '{path}': '{parent}' is not a folder")
+
+
 def plans_from_args(args) -> list[RunPlan]:
     loaded = load_scenario(args.scenario)
     if args.track is not None:
@@ -58,6 +71,8 @@ def plans_from_args(args) -> list[RunPlan]:
     if args.seed is not None and args.seed < 0:
         raise HilError(f"--seed: {args.seed} is negative (seeds are integers ≥ 0)")
     seeds = [args.seed] if args.seed is not None else None
+    check_output("--json", args.json)
+    check_output("--rerun", args.rerun)
     return expand_runs(loaded, args.target, offsets, seeds)
 
 
@@ -88,11 +103,17 @@ def main(args) -> int:
     try:
         for plan in plans:
             rec = None if args.no_rerun else recording_path(plan, args.rerun, len(plans) > 1)
-            report = run_plan(plan)
+            try:
+                report = run_plan(plan)
+            except RunInterrupted as stop:  # keep the interrupted run's record (and recording)
+                report = stop.report
             reports.append(report)
             records.append(report.record)  # before the recording: Ctrl-C while writing it keeps the run
             if rec is not None:
-                record_run(report, rec)
+                try:
+                    record_run(report, rec)
+                except OSError as err:
+                    raise HilError(f"--rerun: cannot write '{rec}': {err.strerror or err}") from None
             console.print(verdict_table(report))
             timing = report.record["timing"]
             console.print(f"  {timing['steps']} steps, {timing['sim_time_s']:.2f} s simulated in "
@@ -102,5 +123,8 @@ def main(args) -> int:
         complete = True
     finally:
         if args.json is not None:
-            write_results(args.json, records, complete)
+            try:
+                write_results(args.json, records, complete)
+            except OSError as err:
+                raise HilError(f"--json: cannot write '{args.json}': {err.strerror or err}") from None
     return 0 if all(r.passed for r in reports) else 1
