@@ -247,7 +247,8 @@ def test_ctrl_c_before_the_first_run_ends_leaves_no_half_file(tmp_path, monkeypa
     out = tmp_path / "r.json"
     assert cli.main(["run", str(SHORT), "--json", str(out), "--no-rerun"]) == 130
     doc = json.loads(out.read_text())
-    assert doc["complete"] is False and len(doc["runs"]) == 1 and doc["runs"][0]["laps"] == []
+    assert doc["complete"] is False and len(doc["runs"]) == 1
+    assert [(lap["phase"], lap["stop_reason"]) for lap in doc["runs"][0]["laps"]] == [("calibrate", "interrupted")]
 
 
 # --------------------------------------------------------------------------- interrupted batches, a real Ctrl-C
