@@ -1,64 +1,155 @@
-"""Cost of one ReferenceFirmware.step in CPython, on synthetic frames (no plant).
+"""Cost of one ReferenceFirmware.step in CPython, on frames recorded in closed loop.
 
-Prints µs per step (best of several repeats: the machine may be shared) for the
-mapping lap (line position, 2.14 ×2, odometry, line point, map storage, PID, PI ×2)
-and the fast lap (profile lookup instead of storage), with the same machine
-reference loop as ``bench_world_step.py`` so figures from different moments and
-machines can be compared. The frames sweep the line across the bar and advance
-the encoders with wrap at 0.5 m/s, so the hot path is the one of a mapping lap.
+    .venv/bin/python benchmarks/bench_firmware_step.py [SCENARIO] [--repeat N]
 
-    .venv/bin/python benchmarks/bench_firmware_step.py
+First the emulated robot (``device_models.World``) runs the scenario's first offset
+with the reference firmware in closed loop — calibration, a mapping lap, a fast lap,
+as the runner does — and every ``SensorFrame`` is copied. Then the firmware alone is
+timed on a replay of those frames (its commands now differ from the recorded world,
+which does not matter for timing: the frames, and so the paths through the step, are
+those of a real run, line losses and crossings included).
+
+Two figures per lap (µs per step, best and median of N repeats; the machine may be
+shared):
+
+* ``replay alone``: the steps back to back — the firmware's own cost, caches warm;
+* ``between world steps``: the world is replayed with the recorded commands (so it
+  goes through the same states) and one firmware step, fed the recorded frame, is
+  timed between two world steps, as in ``bench_realtime.py``'s closed-loop
+  breakdown. The world's step evicts the firmware's bytecode and objects from the
+  L1 caches, which makes the step about twice as slow as the warm replay: this is
+  the figure that counts against the 20 µs budget.
+
+``ComposedFirmware`` (the readable one-equation-per-function specification the step
+is tested against) is timed the same way for comparison, with the machine reference
+loop of ``bench_world_step.py`` so that figures from different moments compare.
 """
 
 from __future__ import annotations
 
-import math
+import argparse
+import statistics
+import sys
 import time
+from pathlib import Path
 
-from device_models.frames import SensorFrame
-from firmware_ref.config import FirmwareConfig
-from firmware_ref.firmware import ReferenceFirmware
+import numpy as np
 
-STEPS = 40_000
-REPEATS = 7
-WHITE, BLACK = 600, 3600
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
+from device_models.frames import ActuatorFrame, SensorFrame  # noqa: E402
+from device_models.world import World  # noqa: E402
+from firmware_ref.composed import ComposedFirmware  # noqa: E402
+from firmware_ref.config import FirmwareConfig  # noqa: E402
+from firmware_ref.firmware import ReferenceFirmware  # noqa: E402
+from hil.runner import robot_start_pose  # noqa: E402
+from hil.scenario_loader import load_scenario  # noqa: E402
 
-def synthetic_frames(n_frames: int, n_sensors: int = 10, pitch: float = 0.012) -> list[SensorFrame]:
-    """A line that wanders ±30 mm under the bar; wheels at 0.5 m/s ± a turn."""
-    frames = []
-    counts_per_step = 0.5e-3 / (math.pi * 0.06 / 40960)
-    enc_l = enc_r = 0.0
-    for k in range(n_frames):
-        f = SensorFrame(n_sensors)
-        line = 0.030 * math.sin(2 * math.pi * k / 997)
-        for j in range(n_sensors):
-            d = abs((j - (n_sensors - 1) / 2) * pitch - line)
-            cover = min(1.0, max(0.0, (0.0095 + 0.003 - d) / 0.006))
-            f.adc[j] = int(WHITE + (BLACK - WHITE) * cover + 7 * math.sin(k * 1.3 + j))
-        enc_l += counts_per_step * (1 - 0.1 * math.sin(k / 300))
-        enc_r += counts_per_step * (1 + 0.1 * math.sin(k / 300))
-        f.enc_left, f.enc_right = int(enc_l) & 0xFFFF, int(enc_r) & 0xFFFF
-        f.t_us = (k * 1000) & 0xFFFFFFFF
-        f.vbat_adc = 3061
-        frames.append(f)
-    return frames
+CALIBRATION_STEPS = 200
+LAPS = ("mapping", "fast")
 
 
-def time_mode(fw: ReferenceFirmware, mode: str, frames: list[SensorFrame]) -> float:
-    """Best µs/step over ``REPEATS`` runs of ``STEPS`` steps, each from a fresh ``set_mode``."""
-    best = float("inf")
-    for _ in range(REPEATS):
-        fw.set_mode(mode)
-        step, n = fw.step, len(frames)
-        t0 = time.perf_counter()
-        for k in range(STEPS):
-            step(frames[k % n])
-        best = min(best, (time.perf_counter() - t0) / STEPS * 1e6)
-    return best
+class Recording:
+    """The frames and commands of one closed-loop run, per phase."""
+
+    def __init__(self, loaded, seed: int = 1) -> None:
+        sc, track = loaded.scenario, loaded.track
+        self.loaded, self.seed = loaded, seed
+        self.offset_mm = sc.robot.offsets_mm[0]
+        self.config = FirmwareConfig.from_scenario(sc, self.offset_mm)
+        self.start = robot_start_pose(track, self.offset_mm / 1e3)
+        self.frames: dict[str, list[SensorFrame]] = {}
+        self.commands: dict[str, list[tuple[int, int, bool]]] = {}
+        fw = ReferenceFirmware(self.config)
+        world = self.world()
+        max_steps = int(sc.run.time_limit_s * sc.run.control_rate_hz)
+        limit = sc.run.off_line_limit_mm / 1e3
+        for phase, steps in (("calibrate", CALIBRATION_STEPS), *((lap, max_steps) for lap in LAPS)):
+            self._begin(world, phase)
+            fw.set_mode(phase)
+            frames, commands = self.frames.setdefault(phase, []), self.commands.setdefault(phase, [])
+            for _ in range(steps):
+                frame = world.sense()
+                cmd = fw.step(frame)
+                frames.append(frame.copy())
+                commands.append((cmd.duty_left, cmd.duty_right, cmd.brake))
+                world.actuate(cmd)
+                if phase != "calibrate" and (fw.telemetry.stop_reason or abs(world.truth.bar_lateral_m) > limit
+                                             or fw.telemetry.s_m > 1.3 * track.length_m):
+                    break
+            fw.set_mode("idle")
+
+    def world(self) -> World:
+        sc = self.loaded.scenario
+        return World(sc, self.loaded.track, self.offset_mm, np.random.default_rng(self.seed))
+
+    def _begin(self, world: World, phase: str) -> None:
+        world.reset(*self.start)
+        world.surface_override = "background" if phase == "calibrate" else None
+
+    def replay_world(self, world: World, phase: str):
+        """Drive ``world`` through ``phase`` with the recorded commands; yields once per step
+        (between ``actuate`` and the next ``sense``)."""
+        self._begin(world, phase)
+        cmd = ActuatorFrame()
+        for cmd.duty_left, cmd.duty_right, cmd.brake in self.commands[phase]:
+            world.sense()
+            world.actuate(cmd)
+            yield
 
 
-def reference() -> float:
+def prepared(cls, rec: Recording, lap: str):
+    """A firmware calibrated on the recorded frames (and, for the fast lap, with the recorded map)."""
+    fw = cls(rec.config)
+    fw.set_mode("calibrate")
+    for frame in rec.frames["calibrate"]:
+        fw.step(frame)
+    if lap == "fast":
+        fw.set_mode("mapping")
+        for frame in rec.frames["mapping"]:
+            fw.step(frame)
+    return fw
+
+
+def time_alone(cls, rec: Recording, lap: str, repeat: int) -> list[float]:
+    """µs/step of the lap's frames back to back, each repeat from a fresh ``set_mode``."""
+    fw = prepared(cls, rec, lap)
+    frames = rec.frames[lap if lap != "idle" else "mapping"]
+    clock, out = time.perf_counter, []
+    for _ in range(repeat):
+        fw.set_mode(lap)
+        step = fw.step
+        t0 = clock()
+        for frame in frames:
+            step(frame)
+        out.append((clock() - t0) / len(frames) * 1e6)
+    return out
+
+
+def time_between_world_steps(cls, rec: Recording, repeat: int) -> dict[str, list[float]]:
+    """µs/step of each lap, one firmware step timed between two steps of the replayed world."""
+    clock, out = time.perf_counter, {lap: [] for lap in LAPS}
+    for _ in range(repeat):
+        world = rec.world()
+        for _ in rec.replay_world(world, "calibrate"):
+            pass
+        fw = cls(rec.config)
+        fw.set_mode("calibrate")
+        for frame in rec.frames["calibrate"]:
+            fw.step(frame)
+        for lap in LAPS:
+            fw.set_mode(lap)
+            step, frames, total = fw.step, rec.frames[lap], 0.0
+            for frame, _ in zip(frames, rec.replay_world(world, lap)):
+                t0 = clock()
+                step(frame)
+                total += clock() - t0
+            out[lap].append(total / len(frames) * 1e6)
+    return out
+
+
+def reference(repeat: int = 7) -> float:
     """µs for 100 float multiply-adds in a Python loop: how fast this machine is right now."""
     def loop() -> None:
         y = 1.5
@@ -66,7 +157,7 @@ def reference() -> float:
             y = y * 1.0000001 + 0.1
 
     best = float("inf")
-    for _ in range(REPEATS):
+    for _ in range(repeat):
         t0 = time.perf_counter()
         for _ in range(1000):
             loop()
@@ -74,24 +165,29 @@ def reference() -> float:
     return best * 1e6
 
 
+def fmt(values: list[float]) -> str:
+    return f"{min(values):6.2f} / {statistics.median(values):6.2f}"
+
+
 def main() -> None:
-    frames = synthetic_frames(4096)
-    fw = ReferenceFirmware(FirmwareConfig())
-    background = SensorFrame(10)
-    background.adc = [WHITE] * 10
-    background.vbat_adc = 3061
-    fw.set_mode("calibrate")
-    for _ in range(200):
-        fw.step(background)
-    mapping = time_mode(fw, "mapping", frames)
-    samples = len(fw.export_map())
-    fast = time_mode(fw, "fast", frames)
-    idle = time_mode(fw, "idle", frames)
-    print(f"ReferenceFirmware.step, best of {REPEATS} × {STEPS} synthetic frames (CPython):")
-    print(f"  mapping lap        : {mapping:6.2f} µs/step  ({samples} map samples per repeat)")
-    print(f"  fast lap           : {fast:6.2f} µs/step")
-    print(f"  idle               : {idle:6.2f} µs/step  (line position + wheel speeds + telemetry)")
-    print(f"  machine reference  : {reference():6.2f} µs per 100 Python float multiply-adds")
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("scenario", nargs="?", default=str(ROOT / "scenarios" / "default.yaml"))
+    parser.add_argument("--repeat", type=int, default=5)
+    args = parser.parse_args()
+    loaded = load_scenario(args.scenario)
+    ref_before = reference()
+    rec = Recording(loaded)
+    sizes = ", ".join(f"{len(rec.frames[p])} {p}" for p in ("calibrate", *LAPS))
+    print(f"{loaded.scenario.name}, l = {rec.offset_mm:g} mm: frames recorded in closed loop ({sizes}); "
+          f"µs per step, best / median of {args.repeat}")
+    for cls in (ReferenceFirmware, ComposedFirmware):
+        alone = {lap: time_alone(cls, rec, lap, args.repeat) for lap in (*LAPS, "idle")}
+        between = time_between_world_steps(cls, rec, args.repeat)
+        print(f"  {cls.__name__}")
+        print(f"    replay alone          : mapping {fmt(alone['mapping'])}   fast {fmt(alone['fast'])}   "
+              f"idle {fmt(alone['idle'])}")
+        print(f"    between world steps   : mapping {fmt(between['mapping'])}   fast {fmt(between['fast'])}")
+    print(f"  machine reference       : {min(ref_before, reference()):6.2f} µs per 100 Python float multiply-adds")
 
 
 if __name__ == "__main__":

@@ -636,7 +636,9 @@ def _lines(records: list[tuple], nxt: list[int]) -> list[tuple]:
     equal clearances and arc length per metre, certifies a point exactly as its pieces
     together do, and its region is convex too: one fast test for a bar across a cut. A
     line record is a piece record (start, direction, length and end slopes of the run,
-    index of its first piece) with one more field, the start of each piece along it.
+    index of its first piece) with four more fields: the start of each piece along it, and
+    ``t_lo, t_hi, −w_right``: between the clearances and for ``t_lo ≤ t ≤ t_hi`` the bisector
+    tests hold (a cheaper test first).
     """
     lines: list[tuple] = []
     n = len(records)
@@ -651,13 +653,16 @@ def _lines(records: list[tuple], nxt: list[int]) -> list[tuple]:
                 break
             k += 1
         if k == j:
-            line = first + ([0.0],)
+            length, tb, starts = first[4], first[6], [0.0]
         else:
             last = records[k]
             bx, by = last[0] + last[2] * last[4], last[1] + last[3] * last[4]
             starts = [(r[0] - ax) * ux + (r[1] - ay) * uy for r in records[j:k + 1]]
             starts[0] = 0.0
-            line = (ax, ay, ux, uy, (bx - ax) * ux + (by - ay) * uy, ta, last[6], wl, wr, s0, sk, j, starts)
+            length, tb = (bx - ax) * ux + (by - ay) * uy, last[6]
+        w = max(wl, wr)  # within the clearances, the bisector tests hold for t in [t_lo, t_hi]
+        t_lo, t_hi = max(0.0, w * abs(ta)), min(length, length - w * abs(tb))
+        line = (ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j, starts, t_lo, t_hi, -wr)
         lines += [line] * (k + 1 - j)
         j = k + 1
     return lines
@@ -983,7 +988,7 @@ class TrackCursor:
         arcs = self._arcs
         arc = arcs[line[11]]
         if arc is None:
-            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j, starts = line
+            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j, starts, t_lo, t_hi, nwr = line
             dx = xb - ax
             dy = yb - ay
             tc = ux * dx + uy * dy  # the centre in the line's frame, and the rates per metre of offset
@@ -993,11 +998,11 @@ class TrackCursor:
             o = offsets[0]
             t0 = t = tc + o * gt
             h = hc + o * gh
-            if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+            if nwr <= h <= wl and (t_lo <= t <= t_hi or 0.0 <= t <= length and h * ta <= t <= length - h * tb):
                 o = offsets[-1]
                 t = tc + o * gt
                 h = hc + o * gh
-                if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                if nwr <= h <= wl and (t_lo <= t <= t_hi or 0.0 <= t <= length and h * ta <= t <= length - h * tb):
                     sc = s0 + tc * sk
                     gs = gt * sk
                     for k, o in enumerate(offsets):
@@ -1025,7 +1030,7 @@ class TrackCursor:
         n = len(offsets)
         o_last = offsets[-1]
         if arc is None:
-            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j, starts = lines[piece[11]]
+            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j, starts, t_lo, t_hi, nwr = lines[piece[11]]
             dx = xb - ax
             dy = yb - ay
             tc = ux * dx + uy * dy
@@ -1071,7 +1076,7 @@ class TrackCursor:
             else:
                 t = tc + o * gt
                 h = hc + o * gh
-                if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                if nwr <= h <= wl and (t_lo <= t <= t_hi or 0.0 <= t <= length and h * ta <= t <= length - h * tb):
                     out_lateral[k] = h
                     out_s[k] = s0 + t * sk
                     if k == 0:
@@ -1119,7 +1124,7 @@ class TrackCursor:
                 sp = sin_th * cm - cos_th * sm
                 cp = cos_th * cm + sin_th * sm
                 continue
-            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j, starts = lines[pj]
+            ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, j, starts, t_lo, t_hi, nwr = lines[pj]
             dx = xb - ax
             dy = yb - ay
             tc = ux * dx + uy * dy
@@ -1131,10 +1136,10 @@ class TrackCursor:
             o = offsets[k + 1]  # does this line hold the next sensor and the last, so all between?
             t = tc + o * gt
             h = hc + o * gh
-            if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+            if nwr <= h <= wl and (t_lo <= t <= t_hi or 0.0 <= t <= length and h * ta <= t <= length - h * tb):
                 t = tc + o_last * gt
                 h = hc + o_last * gh
-                if 0.0 <= t <= length and h * ta <= t <= length - h * tb and -wr <= h <= wl:
+                if nwr <= h <= wl and (t_lo <= t <= t_hi or 0.0 <= t <= length and h * ta <= t <= length - h * tb):
                     sc = s0 + tc * sk
                     gs = gt * sk
                     for k in range(k + 1, n):

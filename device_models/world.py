@@ -439,7 +439,19 @@ class _NoiseBlocks:
         z = self._rng.standard_normal((NOISE_BLOCK_STEPS, self._columns))
         self.fpre = (self._fbase + self._fsig * z[:, self._fcol]).ravel().tolist()
         ints = np.clip(np.floor(self._ibase + self._isig * z[:, self._icol] + 0.5), self._lo, self._hi)
-        self.ipre = ints.astype(np.int64).ravel().tolist()
+        self.ipre = _int_objects()[ints.astype(np.intp).ravel() - I16_MIN].tolist()  # shared, not new, ints
+
+
+_INT_OBJECTS: np.ndarray | None = None
+
+
+def _int_objects() -> np.ndarray:
+    """The Python ints I16_MIN..I16_MAX (every register value) in an object array, made once per process:
+    a block's integer readings are looked up in it instead of being created anew."""
+    global _INT_OBJECTS
+    if _INT_OBJECTS is None:
+        _INT_OBJECTS = np.array(range(I16_MIN, I16_MAX + 1), dtype=object)
+    return _INT_OBJECTS
 
 
 def _substeps(mc: MotorConstants, dt: float) -> int:

@@ -123,7 +123,6 @@ class ReferenceFirmware(Firmware):
 
         # line position (2.1–2.4)
         n = c.sensor_count
-        n1 = n - 1
         invert = c.line_color == "black"
         u_max, pitch, thr, max_line = c.adc_max, c.sensor_pitch_m, c.line_threshold, c.max_line_sensors
         lam = [1.0 / u_max] * n                 # λ of 2.3; uncalibrated: p = w / u_max
@@ -144,8 +143,7 @@ class ReferenceFirmware(Firmware):
         # The counts and the sums S0, S1 are integers kept in floats: exact below 2⁵³ (S1 ≈ m²
         # counts: 10⁸ km of travel), and the products a·S1, b·S0 are those of the integers.
         m = c.speed_window
-        m1 = m - 1
-        m1_f = float(m1)
+        m1_f = float(m - 1)
         mpc = c.metres_per_count
         ws = WheelSpeed(m, dt, mpc)
         a_ls, b_ls = ws.a, ws.b
@@ -157,7 +155,7 @@ class ReferenceFirmware(Firmware):
         wheel_base, midpoint = c.wheel_base_m, c.odometry == "midpoint"
         gyro_on = c.gyro_heading
         gyro_k = c.gyro_dps_per_digit * math.pi / 180.0 * dt
-        offset, v_map, duty_max = c.offset_m, c.mapping_speed_mps, c.duty_max
+        offset, v_map, duty_max = c.offset_m, c.mapping_speed_mps, float(c.duty_max)
         spacing, angle_step = c.map_spacing_m, c.map_angle_step_rad
         lost_stop, dv_max = c.lost_stop_s, c.max_accel_mps2 * dt
         neg_angle_step, neg_dv_max = -angle_step, -dv_max
@@ -411,7 +409,10 @@ class ReferenceFirmware(Firmware):
                     cmd.duty_left = cmd.duty_right = 0
                     cmd.brake = brake
 
-                tel.t_s = ((frame.t_us - t0) & u32) * 1e-6
+                t_rel = frame.t_us - t0                               # µs since the mode started, wrap-safe
+                if t_rel < 0:
+                    t_rel += 4294967296
+                tel.t_s = t_rel * 1e-6
                 tel.h_m, tel.line_found, tel.crossing = h, found, crossing
                 tel.x_m, tel.y_m = x, y
                 tel.theta_rad, tel.s_m = theta, s_r
