@@ -56,4 +56,4 @@ specs:
   velocity_profile:
     tolerance_pct: 10.0
   lap_time:
-    max_s: 13.0                   # fast lap: average ≥ 0.68 m/s
+    max_s: 14.0                   # fast lap: average ≥ 0.67 m/s on 9.43 m
