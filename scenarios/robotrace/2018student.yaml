@@ -27,6 +27,11 @@ run:
   time_limit_s: 80.0            # per lap: the mapping lap takes ≈ 58 s
 
 specs:
+  mapping_error:                 # odometry drift grows with the course: ≈ 0.5 % of its length
+    max_mean_mm: 150.0
+    max_max_mm: 400.0
+  shape_error:
+    max_mean_mm: 20.0
   velocity_profile:
     tolerance_pct: 10.0
   lap_time:

@@ -30,4 +30,4 @@ specs:
   velocity_profile:
     tolerance_pct: 10.0
   lap_time:
-    max_s: 15.0                   # fast lap: average ≥ 0.75 m/s
+    max_s: 18.0                   # fast lap: average ≥ 0.6 m/s

@@ -27,6 +27,9 @@ run:
   time_limit_s: 70.0            # per lap: the mapping lap takes ≈ 51 s
 
 specs:
+  mapping_error:                 # odometry drift grows with the course: ≈ 0.5 % of its length
+    max_mean_mm: 130.0
+    max_max_mm: 350.0
   velocity_profile:
     tolerance_pct: 10.0
   lap_time:

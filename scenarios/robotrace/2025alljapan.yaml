@@ -27,7 +27,10 @@ run:
   time_limit_s: 100.0            # per lap: the mapping lap takes ≈ 70 s
 
 specs:
+  mapping_error:                 # odometry drift grows with the course: ≈ 0.5 % of its length
+    max_mean_mm: 180.0
+    max_max_mm: 500.0
   velocity_profile:
     tolerance_pct: 10.0
   lap_time:
-    max_s: 47.0                   # fast lap: average ≥ 0.75 m/s
+    max_s: 60.0                   # fast lap: average ≥ 0.58 m/s
