@@ -24,13 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hil", description="Hardware-in-the-loop test rig for line-follower robots.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"hil.commands.{name}")
-        except ModuleNotFoundError as err:
-            if err.name == f"hil.commands.{name}":
-                continue  # command not built yet
-            raise
-        module.register(sub)
+        importlib.import_module(f"hil.commands.{name}").register(sub)
     return parser
 
 
