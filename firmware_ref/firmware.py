@@ -9,9 +9,9 @@ measured V_bat keeping the turn first → duty = V / V_bat · 10000.
 Why it is written as one loop. The budget is 20 µs per control step for world,
 firmware and recording together (docs/design-notes.md). In closed loop the world
 step between two firmware steps evicts the firmware's bytecode and objects from the
-CPU caches, so every function call, attribute and object the step touches costs
-about twice what a tight benchmark shows. The step is therefore the body of one
-generator, ``_control_loop``: the whole controller state (wheel-speed windows,
+CPU caches, so every bytecode, call, attribute and object the step touches costs
+1.5–2× what a tight benchmark shows (docs/firmware.md, Performance). The step is
+the body of one generator, ``_control_loop``: the controller state (wheel-speed windows,
 pose, PID and PI integrators, lap state) lives in its local variables, the thesis's
 small per-equation functions are inlined (equation numbers in the comments), and
 only the rare events (a map sample, several lines under the bar) call out.
@@ -140,8 +140,10 @@ class ReferenceFirmware(Firmware):
         gyro_bias = 0.0                         # mean z rate over the calibration (digits)
 
         # wheel speeds (2.14): a·S1 − b·S0 on the unwrapped counts, one ring index for both wheels.
-        # The counts and the sums S0, S1 are integers kept in floats: exact below 2⁵³ (S1 ≈ m²
-        # counts: 10⁸ km of travel), and the products a·S1, b·S0 are those of the integers.
+        # Readings, increments, counts and the sums S0, S1 are integers kept in floats (one
+        # int → float conversion per wheel and step, the rest float arithmetic, which CPython
+        # specialises): exact below 2⁵³ (S1 ≈ m² counts: 10⁸ km of travel), so every result is
+        # that of the integers.
         m = c.speed_window
         m1_f = float(m - 1)
         mpc = c.metres_per_count
@@ -186,7 +188,7 @@ class ReferenceFirmware(Firmware):
             prof_last, s_end, s_stop = len(prof_s) - 1, self._s_end, self._s_stop
             prof_i = 0
             t0 = frame.t_us
-            prev_l, prev_r = frame.enc_left, frame.enc_right      # rebase: window full of the first reading
+            prev_l, prev_r = 0.0 + frame.enc_left, 0.0 + frame.enc_right   # rebase: window full of the first reading
             cnt_l = cnt_r = s0_l = s1_l = s0_r = s1_r = 0.0
             head = 0
             buf_l, buf_r = [0.0] * m, [0.0] * m
@@ -236,26 +238,26 @@ class ReferenceFirmware(Firmware):
                         h = h_line = pitch * frac + pitch_k[k]
 
                 # ------------------------------------------------------ wheel speeds, 2.14
-                enc = frame.enc_left
-                d_l = enc - prev_l                                  # unwrapped into −32768..32767
-                prev_l = enc
-                if d_l >= 32768:
-                    d_l -= 65536
-                elif d_l < -32768:
-                    d_l += 65536
-                cnt_l += d_l
+                d = frame.enc_left - prev_l                         # count increment
+                prev_l += d                                         # = this reading
+                if d >= 32768.0:                                    # unwrapped into −32768..32767
+                    d -= 65536.0
+                elif d < -32768.0:
+                    d += 65536.0
+                cnt_l += d
+                ds_l = d * mpc                                      # wheel travel, m
                 old = buf_l[head]
                 buf_l[head] = cnt_l
                 s1_l += m1_f * cnt_l - s0_l + old                   # integers: exact in any order
                 s0_l += cnt_l - old
-                enc = frame.enc_right
-                d_r = enc - prev_r
-                prev_r = enc
-                if d_r >= 32768:
-                    d_r -= 65536
-                elif d_r < -32768:
-                    d_r += 65536
-                cnt_r += d_r
+                d = frame.enc_right - prev_r
+                prev_r += d
+                if d >= 32768.0:
+                    d -= 65536.0
+                elif d < -32768.0:
+                    d += 65536.0
+                cnt_r += d
+                ds_r = d * mpc
                 old = buf_r[head]
                 buf_r[head] = cnt_r
                 s1_r += m1_f * cnt_r - s0_r + old
@@ -264,13 +266,12 @@ class ReferenceFirmware(Firmware):
                 v_l = a_ls * s1_l - b_ls * s0_l
                 v_r = a_ls * s1_r - b_ls * s0_r
 
-                vbat = frame.vbat_adc * vbat_scale
+                vbat = vbat_scale * frame.vbat_adc
                 if vbat < vbat_min:
                     vbat = vbat_nominal
 
                 if driving:
                     # -------------------------------------------------- odometry, 3.6–3.8
-                    ds_l, ds_r = d_l * mpc, d_r * mpc
                     T = 0.5 * (ds_r + ds_l)                                          # 3.6
                     R = (frame.gyro[2] - gyro_bias) * gyro_k if gyro_on else (ds_r - ds_l) / wheel_base
                     th_prev = theta
@@ -412,7 +413,7 @@ class ReferenceFirmware(Firmware):
                 t_rel = frame.t_us - t0                               # µs since the mode started, wrap-safe
                 if t_rel < 0:
                     t_rel += 4294967296
-                tel.t_s = t_rel * 1e-6
+                tel.t_s = 1e-6 * t_rel
                 tel.h_m, tel.line_found, tel.crossing = h, found, crossing
                 tel.x_m, tel.y_m = x, y
                 tel.theta_rad, tel.s_m = theta, s_r
