@@ -74,13 +74,13 @@ def run_out(s_end: float, c: FirmwareConfig) -> tuple[float, float]:
     return s_end, s_end + max(c.end_runout_fraction * s_end, c.end_runout_min_m)
 
 
-class ComposedFirmware(Firmware):
-    """Modes: ``idle`` (motors coast), ``calibrate`` (at rest over the background:
-    λ of 2.3 and the gyro bias; motors braked), ``mapping`` (drive at the mapping
+class ReferenceBase(Firmware):
+    """Both forms of the reference firmware: construction and identity (version +
+    config hash). Modes: ``idle`` (motors coast), ``calibrate`` (at rest over the
+    background: λ of 2.3 and the gyro bias; motors braked), ``mapping`` (drive at the mapping
     speed, build the map), ``fast`` (plan the profile from the last map, drive it,
     stop past the map's end). Every mode starts from rest at its first step."""
 
-    name = "firmware_ref.composed"
     version = PACKAGE_VERSION
 
     def __init__(self, config: FirmwareConfig | None = None) -> None:
@@ -89,6 +89,12 @@ class ComposedFirmware(Firmware):
     @property
     def build_id(self) -> str:
         return f"{self.version}+{self.config.digest()}"
+
+
+class ComposedFirmware(ReferenceBase):
+    """The reference firmware as calls into one module per equation (the executable specification)."""
+
+    name = "firmware_ref.composed"
 
     # ------------------------------------------------------------------ contract
     def reset(self, config: FirmwareConfig) -> None:

@@ -28,10 +28,10 @@ from __future__ import annotations
 import math
 
 from device_models.frames import ActuatorFrame, SensorFrame
-from firmware_ref.composed import PACKAGE_VERSION, U32, map_dump, plan_from_map, run_out
+from firmware_ref.composed import U32, ReferenceBase, map_dump, plan_from_map, run_out
 from firmware_ref.config import FirmwareConfig
 from firmware_ref.controllers import scheduled_kp
-from firmware_ref.interface import MODES, Firmware, MapDump, Telemetry
+from firmware_ref.interface import MODES, MapDump, Telemetry
 from firmware_ref.line_position import live_normaliser, nearest_run, normalisation_terms, normaliser
 from firmware_ref.mapping import LineCurvature, MapStore, map_capacity, path_curvature
 from firmware_ref.profile import Profile
@@ -42,21 +42,10 @@ class FirmwareHalted(RuntimeError):
     """A step raised; like an MCU after a hard fault, the firmware needs ``reset``."""
 
 
-class ReferenceFirmware(Firmware):
-    """Modes: ``idle`` (motors coast), ``calibrate`` (at rest over the background:
-    λ of 2.3 and the gyro bias; motors braked), ``mapping`` (drive at the mapping
-    speed, build the map), ``fast`` (plan the profile from the last map, drive it,
-    stop past the map's end). Every mode starts from rest at its first step."""
+class ReferenceFirmware(ReferenceBase):
+    """The reference firmware, its step fused into one generator for speed (modes: see ``ReferenceBase``)."""
 
     name = "firmware_ref"
-    version = PACKAGE_VERSION
-
-    def __init__(self, config: FirmwareConfig | None = None) -> None:
-        self.reset(config or FirmwareConfig())
-
-    @property
-    def build_id(self) -> str:
-        return f"{self.version}+{self.config.digest()}"
 
     # ------------------------------------------------------------------ contract
     def reset(self, config: FirmwareConfig) -> None:
