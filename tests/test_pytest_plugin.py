@@ -147,8 +147,8 @@ def test_failing_item_shows_its_verdicts_and_recording_and_the_results_file_has_
     r.stdout.fnmatch_lines(["*mapping_error.mean_mm = * mm, limit ≤ 0.001 mm, FAIL*"])
     # only the failing verdict, not the passing ones
     assert "mapping_error.max_mm" not in out_text and "shape_error.mean_mm" not in out_text
-    [line] = [line for line in r.outlines if line.startswith("recording: ")]
-    rrd = Path(line.removeprefix("recording: ").strip())
+    # the failure section names the recording; under CI=1 pytest repeats it untruncated in the short summary
+    [rrd] = {Path(line.removeprefix("recording: ").strip()) for line in r.outlines if line.startswith("recording: ")}
     assert rrd.is_file() and rrd.parent == rerun_dir
     assert len(list(rerun_dir.glob("*.rrd"))) == N_ITEMS  # one per item, passing items too
     assert "Traceback" not in out_text and "def runtest" not in out_text  # no plugin internals in the report
