@@ -1,4 +1,4 @@
-"""The ``hil`` command line: one module per subcommand in ``hil.commands``.
+"""The ``hil`` command line: every module in ``hil.commands`` is one subcommand.
 
 Each command module defines ``register(subparsers)`` (adds its parser and sets
 ``func``). Exit codes: 0 success / all specs pass, 1 a spec failed, 2 bad input.
@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import pkgutil
 import sys
 
+from hil import commands
 from hil.errors import HilError
 
-COMMANDS = ("validate", "schema", "track", "run", "demo")
+COMMANDS = tuple(sorted(module.name for module in pkgutil.iter_modules(commands.__path__)))
 
 
 class _Parser(argparse.ArgumentParser):
