@@ -19,11 +19,14 @@ from device_models.frames import ActuatorFrame
 from device_models.track import Track
 from device_models.world import World
 from firmware_ref.config import FirmwareConfig
+from hil.plant import make_world
 from hil.scenario_loader import LoadedScenario
 from hil.targets import FirmwareIdentity, Target, make_target
+from hil.targets.base import TargetError
 from hil.trace import Trace, TraceRecorder
 
 LAP_END_TOLERANCE_M = 0.005
+PHASES = {"mapping": ("mapping",), "fast": ("fast",), "both": ("mapping", "fast")}
 PROGRESS_JUMP_M = 0.1  # a larger change of nearest-point arc length in one step is a crossing, not motion
 
 
@@ -45,7 +48,7 @@ class RunPlan:
 class LapResult:
     phase: str
     completed: bool
-    stop_reason: str  # "lap_done", "off_line", "time_limit", "interrupted"
+    stop_reason: str  # "lap_done", "off_line", "time_limit", "interrupted", "target_error"
     t_start_s: float
     t_end_s: float
     steps: int
@@ -65,7 +68,9 @@ class RunOutcome:
     start_pose: tuple[float, float, float]
     wall_time_s: float
     interrupted: bool = False
-    extra: dict = field(default_factory=dict)
+    target_error: str = ""              # why the target failed mid-run (link lost, board reset, …)
+    link_events: list = field(default_factory=list)  # faults a wire link recovered from (``LinkEvent``)
+    link_summary: dict = field(default_factory=dict)  # a wire link's counters and real-time statistics
 
     @property
     def completed(self) -> bool:
@@ -125,43 +130,50 @@ def _advance(progress: float, s_nearest: float, travelled: float, length: float,
 
 
 def execute(plan: RunPlan, track: Track | None = None, target: Target | None = None) -> RunOutcome:
-    """Run one plan to the end; Ctrl-C ends it early with ``interrupted`` set."""
+    """Run one plan to the end; Ctrl-C ends it early with ``interrupted`` set.
+
+    A target that cannot be opened raises ``HilError``; one that fails mid-run
+    (``TargetError``) ends the run as failed, with what was recorded until then.
+    """
     scenario = plan.loaded.scenario
     track = track or plan.loaded.track
     rng = np.random.default_rng(plan.seed)
-    world = World(scenario, track, plan.offset_mm, rng)
+    world = make_world(plan.loaded, track, plan.offset_mm, rng)  # the Python plant, or an FMU
     target = target or make_target(plan.target)
     recorder = TraceRecorder()
     start = robot_start_pose(track, plan.offset_mm / 1000.0)
     laps: list[LapResult] = []
     wall0 = time.perf_counter()
-    interrupted = False
-    identity = FirmwareIdentity(target.name, "unknown", "unknown")
+    interrupted, target_error = False, ""
+    maps = {}
     try:
         identity = target.open(FirmwareConfig.from_scenario(scenario, plan.offset_mm))
-        phases = {"mapping": ["mapping"], "fast": ["fast"], "both": ["mapping", "fast"]}[scenario.run.mode]
         phase, lap_start = "calibrate", world.truth.t_s
-        _calibrate(world, target, recorder, start, scenario)
-        for phase in phases:
-            world.reset(*start)
-            lap_start = world.truth.t_s
-            lap = _drive_lap(phase, world, target, recorder, track, scenario)
-            laps.append(lap)
-            target.set_mode("idle")
-            if not lap.completed:
-                break
-    except KeyboardInterrupt:
-        interrupted = True
-        laps.append(LapResult(phase, False, "interrupted", lap_start, world.truth.t_s, 0))
-    finally:
-        maps = {}
-        if not interrupted:
+        try:
+            _calibrate(world, target, recorder, start, scenario)
+            for phase in PHASES[scenario.run.mode]:
+                world.reset(*start)
+                lap_start = world.truth.t_s
+                lap = _drive_lap(phase, world, target, recorder, track, scenario)
+                laps.append(lap)
+                target.set_mode("idle")
+                if not lap.completed:
+                    break
             maps["firmware"] = target.export_map()
+        except KeyboardInterrupt:
+            interrupted = True
+            laps.append(LapResult(phase, False, "interrupted", lap_start, world.truth.t_s, 0))
+        except TargetError as err:
+            target_error = str(err)
+            if not laps or laps[-1].phase != phase:
+                laps.append(LapResult(phase, False, "target_error", lap_start, world.truth.t_s, 0))
+    finally:
         target.close()
     wall = time.perf_counter() - wall0
     meta = {"offset_mm": plan.offset_mm, "seed": plan.seed, "control_rate_hz": scenario.run.control_rate_hz}
     trace = recorder.finish(maps, meta)
-    return RunOutcome(plan, track, identity, trace, laps, start, wall, interrupted)
+    return RunOutcome(plan, track, identity, trace, laps, start, wall, interrupted, target_error,
+                      target.link_events(), target.link_summary())
 
 
 def _calibrate(world: World, target: Target, recorder: TraceRecorder, start, scenario) -> None:

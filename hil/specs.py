@@ -27,14 +27,16 @@ class Verdict:
     unit: str
     where_s_m: float | None = None
     where_t_s: float | None = None
+    detail: str = ""   # what went wrong, in words, where a number alone does not say it
 
     def as_dict(self) -> dict:
         return asdict(self)
 
     def describe(self) -> str:
         where = f" at s = {self.where_s_m:.2f} m" if self.where_s_m is not None else ""
+        detail = f" — {self.detail}" if self.detail else ""
         return (f"{self.name}.{self.measurement} = {self.value:.4g} {self.unit}, "
-                f"limit ≤ {self.limit:.4g} {self.unit}, {'PASS' if self.passed else 'FAIL'}{where}")
+                f"limit ≤ {self.limit:.4g} {self.unit}, {'PASS' if self.passed else 'FAIL'}{where}{detail}")
 
 
 def _verdict(name, measurement, value, limit, unit, s=None, t=None) -> Verdict:
@@ -127,7 +129,24 @@ def judge(outcome, ev: RunEvaluation | None = None) -> tuple[list[Verdict], dict
         reason = last.stop_reason if last else "not started"
         verdicts.append(Verdict("lap_completed", reason, False, 0.0, 1.0, "lap",
                                 float(ev.progress_m), float(last.t_end_s) if last else None))
-    return verdicts, ev.metrics()
+    metrics = ev.metrics()
+    if outcome.target_error or outcome.link_summary:
+        verdicts.append(_target_link(outcome))
+        metrics.update({f"link_{key}": value for key, value in outcome.link_summary.get("realtime", {}).items()})
+    return verdicts, metrics
+
+
+def _target_link(outcome) -> Verdict:
+    """A wire target's link: no fault at all passes; a recovered fault or a lost link fails."""
+    events, count = outcome.link_events, outcome.link_summary.get("faults", len(outcome.link_events))
+    if outcome.target_error:
+        t_end = outcome.laps[-1].t_end_s if outcome.laps else None
+        return Verdict("target_link", "errors", False, float(count + 1), 0.0, "events", None, t_end,
+                       outcome.target_error)
+    first = events[0] if events else None
+    more = f" (and {count - 1} more)" if count > 1 else ""
+    return Verdict("target_link", "faults", count == 0, float(count), 0.0, "events", None,
+                   first.t_s if first else None, first.describe() + more if first else "")
 
 
 def _right_angles(ev, spec) -> list[Verdict]:

@@ -6,6 +6,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 from device_models.frames import ActuatorFrame, SensorFrame
+from hil.errors import HilError
 
 
 @dataclass(frozen=True)
@@ -41,5 +42,17 @@ class Target(ABC):
     def export_map(self):
         """The map the firmware built (a ``MapDump``)."""
 
+    def link_events(self) -> list:
+        """Faults the transport saw and recovered from (``hil.link.client.LinkEvent``); none in-process."""
+        return []
+
+    def link_summary(self) -> dict:
+        """A wire link's counters (and real-time statistics); empty in-process."""
+        return {}
+
     def close(self) -> None:
         """Release the transport."""
+
+
+class TargetError(HilError):
+    """The target failed mid-run (no reply, board reset, port lost): the run stops and fails."""

@@ -1,0 +1,21 @@
+"""``hil ports``: the serial ports this machine sees (pyserial), for ``--target serial:PORT``."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("ports", help="list serial ports", description=__doc__.splitlines()[0])
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from serial.tools.list_ports import comports
+
+    ports = sorted(comports(), key=lambda p: p.device)
+    for port in ports:
+        print(f"{port.device}\t{port.description}\t{port.hwid}")
+    if not ports:
+        print("no serial ports found (ptys from socat are not listed: use their /dev/pts/N path)")
+    return 0

@@ -1,0 +1,101 @@
+"""Packets on a byte stream: ``COBS(type u8 · seq u16 · payload · crc16) · 0x00``.
+
+The zero byte ends every packet, so a receiver resynchronises at the next zero
+after garbage or a lost byte. CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, as
+``binascii.crc_hqx``) covers type, seq and payload and is sent little-endian.
+"""
+
+from __future__ import annotations
+
+from binascii import crc_hqx
+
+MAX_PAYLOAD = 1024           # bytes; a board needs one such buffer each way
+HEADER_SIZE = 3              # type u8, seq u16 (little-endian)
+CRC_SIZE = 2
+DELIMITER = b"\x00"
+MAX_ENCODED = HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE + (HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE) // 254 + 1
+
+
+class FrameError(ValueError):
+    """A packet between two delimiters that is not a valid packet."""
+
+
+def crc16(data: bytes) -> int:
+    return crc_hqx(data, 0xFFFF)
+
+
+def cobs_encode(data: bytes) -> bytes:
+    """Consistent Overhead Byte Stuffing: ``data`` without any zero byte, +1 byte per 254."""
+    out = bytearray()
+    for block in data.split(b"\x00"):
+        while len(block) >= 254:
+            out.append(255)
+            out += block[:254]
+            block = block[254:]
+        out.append(len(block) + 1)
+        out += block
+    return bytes(out)
+
+
+def cobs_decode(data: bytes) -> bytes:
+    out = bytearray()
+    i, n = 0, len(data)
+    while i < n:
+        code = data[i]
+        end = i + code
+        if code == 0 or end > n:
+            raise FrameError("bad COBS code")
+        out += data[i + 1:end]
+        i = end
+        if code != 255 and i < n:
+            out.append(0)
+    return bytes(out)
+
+
+def encode_packet(msg_type: int, seq: int, payload: bytes = b"") -> bytes:
+    """One packet, delimiter included, ready to write."""
+    if len(payload) > MAX_PAYLOAD:
+        raise ValueError(f"payload of {len(payload)} B exceeds {MAX_PAYLOAD} B")
+    body = bytes((msg_type, seq & 0xFF, seq >> 8)) + payload
+    crc = crc_hqx(body, 0xFFFF)
+    return cobs_encode(body + bytes((crc & 0xFF, crc >> 8))) + DELIMITER
+
+
+def decode_packet(encoded: bytes) -> tuple[int, int, bytes]:
+    """``(type, seq, payload)`` of one packet without its delimiter."""
+    body = cobs_decode(encoded)
+    if len(body) < HEADER_SIZE + CRC_SIZE:
+        raise FrameError(f"packet of {len(body)} B is too short")
+    if crc_hqx(body[:-CRC_SIZE], 0xFFFF) != body[-2] | body[-1] << 8:
+        raise FrameError("CRC mismatch")
+    return body[0], body[1] | body[2] << 8, body[HEADER_SIZE:-CRC_SIZE]
+
+
+class Deframer:
+    """Splits a byte stream into packets; bad packets are counted and skipped."""
+
+    def __init__(self) -> None:
+        self._pending = b""
+        self.bad_packets = 0     # failed COBS/CRC/length checks
+        self.last_error = ""
+
+    def feed(self, data: bytes) -> list[tuple[int, int, bytes]]:
+        """The complete, valid packets that ``data`` finishes, in order."""
+        parts = (self._pending + data).split(DELIMITER)
+        self._pending = parts.pop()
+        if len(self._pending) > MAX_ENCODED:  # no delimiter for too long: garbage
+            self._pending = b""
+            self._reject("no delimiter within the longest packet")
+        packets = []
+        for part in parts:
+            if not part:
+                continue
+            try:
+                packets.append(decode_packet(part))
+            except FrameError as err:
+                self._reject(str(err))
+        return packets
+
+    def _reject(self, why: str) -> None:
+        self.bad_packets += 1
+        self.last_error = why

@@ -1,0 +1,258 @@
+"""Message types and payload layouts of protocol version 1 (``docs/protocol.md``).
+
+Little-endian, packed. Every rig request carries a fresh sequence number and gets
+exactly one final reply with the same number (a SENSOR's ACTUATOR may be preceded
+by a TELEMETRY with it too). A request repeated with the same number is answered
+again from the board's cache, without running the firmware twice.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from device_models.frames import FRAME_LAYOUT_VERSION, ActuatorFrame, SensorFrame
+from firmware_ref.config import FirmwareConfig
+from firmware_ref.interface import MODES, MapDump, Telemetry
+from hil.link.framing import MAX_PAYLOAD
+
+PROTOCOL_VERSION = 1
+
+# rig → board requests
+HELLO_REQ, CONFIG, MODE, SENSOR, MAP_REQ = 0x01, 0x02, 0x03, 0x04, 0x05
+# board → rig replies (and LOG/ERROR, which a board may send at any time)
+HELLO, ACK, ACTUATOR, TELEMETRY, MAP_INFO, MAP_DATA = 0x81, 0x82, 0x84, 0x85, 0x86, 0x87
+LOG, ERROR = 0xE0, 0xE1
+NAMES = {HELLO_REQ: "HELLO_REQ", CONFIG: "CONFIG", MODE: "MODE", SENSOR: "SENSOR", MAP_REQ: "MAP_REQ",
+         HELLO: "HELLO", ACK: "ACK", ACTUATOR: "ACTUATOR", TELEMETRY: "TELEMETRY", MAP_INFO: "MAP_INFO",
+         MAP_DATA: "MAP_DATA", LOG: "LOG", ERROR: "ERROR"}
+
+# HELLO capability bits
+CAP_TELEMETRY, CAP_MAP, CAP_FAST_LAP = 0x1, 0x2, 0x4
+# CONFIG flags
+CONFIG_APPLY = 0x1           # last CONFIG of a set: apply it, answer HELLO (else ACK)
+LINK_PREFIX = "link."        # CONFIG keys for the protocol layer, not the firmware
+# ERROR codes
+ERR_BAD_MESSAGE, ERR_BAD_CONFIG, ERR_BAD_MODE, ERR_UNSUPPORTED, ERR_INTERNAL = 1, 2, 3, 4, 5
+
+# --------------------------------------------------------------------------- HELLO
+_HELLO_HEAD = struct.Struct("<BBBBI")
+
+
+@dataclass(frozen=True)
+class Hello:
+    name: str
+    version: str
+    build_id: str
+    capabilities: int = CAP_TELEMETRY | CAP_MAP | CAP_FAST_LAP
+    sensor_count: int = 10
+    protocol_version: int = PROTOCOL_VERSION
+    frame_layout_version: int = FRAME_LAYOUT_VERSION
+
+
+def encode_hello(h: Hello) -> bytes:
+    out = _HELLO_HEAD.pack(h.protocol_version, h.frame_layout_version, h.sensor_count, 0, h.capabilities)
+    for text in (h.name, h.version, h.build_id):
+        raw = text.encode()[:255]
+        out += bytes((len(raw),)) + raw
+    return out
+
+
+def decode_hello(payload: bytes) -> Hello:
+    proto, layout, n, _, caps = _HELLO_HEAD.unpack_from(payload)
+    texts, i = [], _HELLO_HEAD.size
+    for _ in range(3):
+        size = payload[i]
+        texts.append(payload[i + 1:i + 1 + size].decode(errors="replace"))
+        i += 1 + size
+    if i > len(payload):
+        raise ValueError("HELLO strings run past the payload")
+    return Hello(*texts, capabilities=caps, sensor_count=n, protocol_version=proto, frame_layout_version=layout)
+
+
+# --------------------------------------------------------------------------- CONFIG
+_ENTRY_VALUE = struct.Struct("<d")
+ENUMS = {"line_color": ("black", "white"), "odometry": ("thesis", "midpoint"), "profile": ("global", "per_corner")}
+_FIELD_TYPES = {f.name: f.type for f in fields(FirmwareConfig)}
+
+
+def config_values(config: FirmwareConfig) -> dict[str, float]:
+    """Every firmware constant as a float; enumerations as their index in ``ENUMS``."""
+    return {key: float(ENUMS[key].index(value) if key in ENUMS else value) for key, value in asdict(config).items()}
+
+
+def config_from_values(values: dict[str, float]) -> FirmwareConfig:
+    """The board's view of ``config_values``: unknown keys are ignored."""
+    kwargs = {}
+    for key, value in values.items():
+        kind = _FIELD_TYPES.get(key)
+        if kind is None:
+            continue
+        if key in ENUMS:
+            kwargs[key] = ENUMS[key][int(value)]
+        elif kind == "bool":
+            kwargs[key] = bool(value)
+        elif kind == "int":
+            kwargs[key] = int(value)
+        else:
+            kwargs[key] = value
+    return FirmwareConfig(**kwargs)
+
+
+def encode_config(values: dict[str, float]) -> list[bytes]:
+    """CONFIG payloads, each ``flags u8`` + entries ``key_len u8 · key · value f64``."""
+    payloads, current = [], bytearray((0,))
+    for key, value in values.items():
+        raw = key.encode()
+        entry = bytes((len(raw),)) + raw + _ENTRY_VALUE.pack(value)
+        if len(current) + len(entry) > MAX_PAYLOAD:
+            payloads.append(current)
+            current = bytearray((0,))
+        current += entry
+    current[0] = CONFIG_APPLY
+    return [bytes(p) for p in payloads + [current]]
+
+
+def decode_config(payload: bytes) -> tuple[int, dict[str, float]]:
+    flags, values, i = payload[0], {}, 1
+    while i < len(payload):
+        size = payload[i]
+        key = payload[i + 1:i + 1 + size].decode()
+        (values[key],) = _ENTRY_VALUE.unpack_from(payload, i + 1 + size)
+        i += 1 + size + _ENTRY_VALUE.size
+    return flags, values
+
+
+# --------------------------------------------------------------------------- MODE, SENSOR, ACTUATOR
+def encode_mode(mode: str) -> bytes:
+    return bytes((MODES.index(mode),))
+
+
+def decode_mode(payload: bytes) -> str:
+    return MODES[payload[0]]
+
+
+def sensor_struct(n_sensors: int) -> struct.Struct:
+    """SENSOR payload: the ``SensorFrame`` fields in order (48 B for 10 sensors, docs/frames.md)."""
+    return struct.Struct(f"<I{n_sensors}H2H3h3h3hH")
+
+
+def sensor_packer(n_sensors: int):
+    """``pack(frame) -> bytes`` for the hot path."""
+    pack = sensor_struct(n_sensors).pack
+
+    def pack_frame(f: SensorFrame) -> bytes:
+        return pack(f.t_us, *f.adc, f.enc_left, f.enc_right, *f.gyro, *f.accel, *f.mag, f.vbat_adc)
+    return pack_frame
+
+
+def sensor_unpacker(n_sensors: int):
+    """``unpack(payload, frame)``: refills ``frame`` in place."""
+    unpack, n = sensor_struct(n_sensors).unpack, n_sensors
+
+    def unpack_frame(payload: bytes, f: SensorFrame) -> None:
+        v = unpack(payload)
+        f.t_us, f.adc = v[0], list(v[1:1 + n])
+        f.enc_left, f.enc_right = v[1 + n], v[2 + n]
+        f.gyro, f.accel, f.mag, f.vbat_adc = list(v[3 + n:6 + n]), list(v[6 + n:9 + n]), list(v[9 + n:12 + n]), v[12 + n]
+    return unpack_frame
+
+
+ACTUATOR_STRUCT = struct.Struct("<hhB")    # duty_left, duty_right, flags (bit 0 brake)
+
+
+def encode_actuator(cmd: ActuatorFrame) -> bytes:
+    return ACTUATOR_STRUCT.pack(cmd.duty_left, cmd.duty_right, 1 if cmd.brake else 0)
+
+
+# --------------------------------------------------------------------------- TELEMETRY
+TELEMETRY_FIELDS = ("t_s", "h_m", "line_found", "crossing", "x_m", "y_m", "theta_rad", "s_m", "line_x_m",
+                    "line_y_m", "v_base_mps", "u_line_mps", "v_target_left_mps", "v_target_right_mps",
+                    "v_est_left_mps", "v_est_right_mps", "vbat_v", "stop_reason")
+STOP_REASONS = ("", "line_lost", "map_end", "no_map")
+_BOOLEAN = {"line_found", "crossing"}
+_MASK = struct.Struct("<I")
+_ALL = (1 << len(TELEMETRY_FIELDS)) - 1
+_FULL = struct.Struct(f"<I{len(TELEMETRY_FIELDS)}f")
+
+
+def encode_telemetry(tel: Telemetry) -> bytes:
+    """All fields (mask + f32 each); a board may send any subset by its mask."""
+    values = [getattr(tel, name) for name in TELEMETRY_FIELDS[:-1]]
+    return _FULL.pack(_ALL, *values, STOP_REASONS.index(tel.stop_reason))
+
+
+def decode_telemetry(payload: bytes, tel: Telemetry) -> None:
+    """Refill ``tel`` with the fields the mask names; the others keep their value."""
+    (mask,) = _MASK.unpack_from(payload)
+    names = [name for bit, name in enumerate(TELEMETRY_FIELDS) if mask >> bit & 1]
+    values = struct.unpack_from(f"<{len(names)}f", payload, _MASK.size)
+    for name, value in zip(names, values):
+        if name == "stop_reason":
+            tel.stop_reason = STOP_REASONS[int(value)] if 0 <= int(value) < len(STOP_REASONS) else "?"
+        elif name in _BOOLEAN:
+            setattr(tel, name, value != 0.0)
+        else:
+            setattr(tel, name, value)
+
+
+# --------------------------------------------------------------------------- map dump
+MAP_COLUMNS = ("t_s", "line_x", "line_y", "line_s", "line_k", "line_found", "robot_x", "robot_y",
+               "robot_theta", "robot_s", "robot_k", "profile_s", "profile_k", "profile_v")
+PROFILE_COLUMNS = frozenset(("profile_s", "profile_k", "profile_v"))
+MAP_REQ_INFO, MAP_REQ_COLUMN = 0, 1
+MAP_REQ_STRUCT = struct.Struct("<BBI")      # what (info | column), column index, first row
+MAP_INFO_STRUCT = struct.Struct("<IIBBdd")  # rows, profile rows, value size (4|8), flags (bit 0 truncated), v_corner, l
+MAP_DATA_HEAD = struct.Struct("<BIH")       # column index, first row, count; then count values
+
+
+@dataclass(frozen=True)
+class MapInfo:
+    rows: int
+    profile_rows: int
+    value_size: int
+    truncated: bool
+    v_corner_mps: float
+    offset_m: float
+
+    def rows_of(self, column: str) -> int:
+        return self.profile_rows if column in PROFILE_COLUMNS else self.rows
+
+    def chunk_rows(self) -> int:
+        return (MAX_PAYLOAD - MAP_DATA_HEAD.size) // self.value_size
+
+
+def encode_map_info(dump: MapDump, value_size: int = 8) -> bytes:
+    return MAP_INFO_STRUCT.pack(len(dump.robot_s), len(dump.profile_s), value_size, int(dump.truncated),
+                                dump.v_corner_mps, dump.offset_m)
+
+
+def decode_map_info(payload: bytes) -> MapInfo:
+    rows, prows, size, flags, v_corner, offset = MAP_INFO_STRUCT.unpack(payload)
+    if size not in (4, 8):
+        raise ValueError(f"MAP_INFO value size {size} (must be 4 or 8)")
+    return MapInfo(rows, prows, size, bool(flags & 1), v_corner, offset)
+
+
+def encode_map_data(dump: MapDump, column: int, start: int, value_size: int = 8) -> bytes:
+    name = MAP_COLUMNS[column]
+    values = np.asarray(getattr(dump, name), dtype="<f8" if value_size == 8 else "<f4")
+    chunk = values[start:start + (MAX_PAYLOAD - MAP_DATA_HEAD.size) // value_size]
+    return MAP_DATA_HEAD.pack(column, start, len(chunk)) + chunk.tobytes()
+
+
+def decode_map_data(payload: bytes, value_size: int) -> tuple[int, int, np.ndarray]:
+    column, start, count = MAP_DATA_HEAD.unpack_from(payload)
+    values = np.frombuffer(payload, "<f8" if value_size == 8 else "<f4", count, MAP_DATA_HEAD.size)
+    return column, start, values.astype(float)
+
+
+# --------------------------------------------------------------------------- LOG, ERROR
+def encode_text(code: int, text: str) -> bytes:
+    return bytes((code,)) + text.encode()[:MAX_PAYLOAD - 1]
+
+
+def decode_text(payload: bytes) -> tuple[int, str]:
+    return (payload[0] if payload else 0), payload[1:].decode(errors="replace")

@@ -1,0 +1,123 @@
+"""Byte pipes a link runs on: a serial port (pyserial) or a CAN bus (python-can).
+
+Both carry the same packet stream (``framing``). ``read(timeout_s)`` returns the
+bytes that arrived (``b""`` on timeout); a vanished port raises ``PortLost``.
+"""
+
+from __future__ import annotations
+
+import select
+import time
+
+from hil.errors import HilError
+
+CAN_FD_SIZES = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
+
+
+class PortLost(HilError):
+    """The port or bus went away under the link."""
+
+
+class Pacer:
+    """Holds a writer to ``baud`` (8N1: 10 bits a byte), so a pty behaves like a UART line."""
+
+    def __init__(self, baud: int) -> None:
+        self._byte_s = 10.0 / baud
+        self._free_at = 0.0
+
+    def __call__(self, n_bytes: int) -> None:
+        now = time.perf_counter()
+        self._free_at = max(now, self._free_at) + n_bytes * self._byte_s
+        while time.perf_counter() < self._free_at:
+            pass
+
+
+class SerialTransport:
+    """A pyserial port or URL (``/dev/ttyACM0``, ``/dev/pts/3``, ``socket://host:port``)."""
+
+    def __init__(self, port: str, baud: int = 115200, pace: bool = False) -> None:
+        import serial
+
+        self.name, self.port, self.baud = f"serial:{port}", port, baud
+        self._errors = (serial.SerialException, OSError)
+        try:
+            self._ser = serial.serial_for_url(port, baudrate=baud, timeout=0, write_timeout=2.0)
+        except (serial.SerialException, OSError, ValueError) as err:
+            raise HilError(f"serial port {port}: {_reason(err)}") from None
+        self._fd = self._ser.fileno() if hasattr(self._ser, "fileno") else None
+        self._pace = Pacer(baud) if pace else None
+        self._ser.reset_input_buffer()
+
+    def write(self, data: bytes) -> None:
+        try:
+            self._ser.write(data)
+        except self._errors as err:
+            raise PortLost(f"serial port {self.port}: write failed: {_reason(err)}") from None
+        if self._pace:
+            self._pace(len(data))
+
+    def read(self, timeout_s: float) -> bytes:
+        try:
+            if self._fd is not None:
+                if not select.select((self._fd,), (), (), timeout_s)[0]:
+                    return b""
+            else:
+                self._ser.timeout = timeout_s
+            return self._ser.read(4096)
+        except self._errors as err:
+            raise PortLost(f"serial port {self.port}: {_reason(err)}") from None
+
+    def close(self) -> None:
+        try:
+            self._ser.close()
+        except self._errors:
+            pass
+
+
+class CanTransport:
+    """A python-can bus: the packet stream cut into CAN (8 B) or CAN FD (64 B) frames on two identifiers."""
+
+    def __init__(self, interface: str, channel: str, tx_id: int, rx_id: int, fd: bool = False,
+                 bitrate: int | None = None, **bus_kwargs) -> None:
+        import can
+
+        self.name = f"can:{interface}:{channel}"
+        self._can, self._tx_id, self._rx_id, self._fd = can, tx_id, rx_id, fd
+        self._chunk = 64 if fd else 8
+        if bitrate:
+            bus_kwargs["bitrate"] = bitrate
+        try:
+            self._bus = can.Bus(interface=interface, channel=channel, fd=fd, **bus_kwargs)
+        except (can.CanError, OSError, ValueError, ImportError, TypeError) as err:
+            raise HilError(f"CAN bus {self.name}: {_reason(err)}") from None
+
+    def write(self, data: bytes) -> None:
+        send, message, chunk = self._bus.send, self._can.Message, self._chunk
+        try:
+            for i in range(0, len(data), chunk):
+                piece = data[i:i + chunk]
+                if self._fd:  # pad to a valid CAN FD length: zero bytes are empty packets
+                    piece += bytes(next(s for s in CAN_FD_SIZES if s >= len(piece)) - len(piece))
+                send(message(arbitration_id=self._tx_id, data=piece, is_extended_id=False, is_fd=self._fd))
+        except (self._can.CanError, OSError) as err:
+            raise PortLost(f"CAN bus {self.name}: send failed: {_reason(err)}") from None
+
+    def read(self, timeout_s: float) -> bytes:
+        out = bytearray()
+        try:
+            msg = self._bus.recv(timeout_s)
+            while msg is not None:
+                if msg.arbitration_id == self._rx_id and not msg.is_error_frame:
+                    out += msg.data
+                msg = self._bus.recv(0.0)
+        except (self._can.CanError, OSError) as err:
+            raise PortLost(f"CAN bus {self.name}: {_reason(err)}") from None
+        return bytes(out)
+
+    def close(self) -> None:
+        self._bus.shutdown()
+
+
+def _reason(err: Exception) -> str:
+    text = str(err).strip() or type(err).__name__
+    return text.splitlines()[0]

@@ -1,0 +1,35 @@
+"""``hil bench`` against the board emulator on a pty, and ``hil ports``."""
+
+import subprocess
+
+from support.ptys import HIL, emulator, pty_pair
+from test_serial_target import SHORT
+
+
+def test_bench_reports_identity_latency_deadlines_budget_then_runs_the_scenario():
+    with pty_pair() as (rig, board, _), emulator(board):
+        proc = subprocess.run([*HIL, "bench", "--port", rig, "--rounds", "300", "--realtime-s", "0.5", str(SHORT)],
+                              capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    out = proc.stdout
+    assert "board    firmware_ref 0.1.0  build 0.1.0+" in out and "protocol 1" in out
+    assert "round trips/s; median" in out and "(300 samples)" in out
+    assert "realtime 1000 Hz for 0.5 s:" in out and "missed deadlines; latency median" in out
+    assert "55 B down + 12 B up a cycle" in out and "at 115200 baud lockstep fits 172 Hz" in out
+    assert "short[l=125mm,seed=1,serial:" in out and "PASS" in out
+
+
+def test_bench_without_a_board_is_a_one_line_error():
+    with pty_pair() as (rig, board, _):
+        proc = subprocess.run([*HIL, "bench", "--port", rig, "--rounds", "10"], capture_output=True, text=True,
+                              timeout=30)
+    assert proc.returncode == 2 and "no reply to HELLO_REQ" in proc.stderr and "Traceback" not in proc.stderr
+    proc = subprocess.run([*HIL, "bench", "--port", "/dev/no-such-port"], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2 and proc.stderr.strip() == (
+        "hil: error: serial port /dev/no-such-port: [Errno 2] could not open port /dev/no-such-port: "
+        "[Errno 2] No such file or directory: '/dev/no-such-port'")
+
+
+def test_ports_lists_or_says_none():
+    proc = subprocess.run([*HIL, "ports"], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 0 and proc.stdout.strip()

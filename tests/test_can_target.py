@@ -1,0 +1,69 @@
+"""``--target can:INTERFACE:CHANNEL``: the protocol cut into CAN frames, with python-can.
+
+SocketCAN/vcan is not available on these machines (no kernel module), so the tests
+use the python-can interfaces that work here: ``virtual`` (within one process, the
+board in a thread) and ``udp_multicast`` (across processes on loopback, the board
+in a ``hil emulate --can`` process).
+"""
+
+import os
+import subprocess
+import threading
+
+import pytest
+
+from hil.link.board import BoardServer
+from hil.link.transport import CanTransport
+from hil.targets.can import CAN_REPLY_ID, CAN_REQUEST_ID
+from support.ptys import HIL, process
+from test_serial_target import SHORT, _judged, _link_verdict, _run
+
+
+@pytest.fixture(scope="module")
+def short_ref():
+    return _run(SHORT, "ref")
+
+
+@pytest.mark.parametrize("fd", [False, True])
+def test_a_scenario_over_a_virtual_can_bus_is_identical_to_ref(fd, short_ref):
+    channel = f"hil-test-{os.getpid()}-{fd}"
+    board_bus = CanTransport("virtual", channel, tx_id=CAN_REPLY_ID, rx_id=CAN_REQUEST_ID, fd=fd)
+    done = threading.Event()
+    server = threading.Thread(target=BoardServer(board_bus).serve, args=(done.is_set,), daemon=True)
+    server.start()
+    try:
+        wire = _run(SHORT, f"can:virtual:{channel}" + ("?fd=on" if fd else ""))
+    finally:
+        done.set()
+        server.join(5)
+        board_bus.close()
+    assert _link_verdict(wire).passed
+    assert _judged(wire) == _judged(short_ref)
+
+
+def test_a_scenario_over_udp_multicast_with_the_emulator_in_its_own_process(short_ref):
+    group = f"239.74.{os.getpid() % 250}.{(os.getpid() // 250) % 250 + 1}"
+    with process([*HIL, "emulate", "--can", f"udp_multicast:{group}"], ready="hil emulate:"):
+        proc = subprocess.run([*HIL, "run", str(SHORT), "--target", f"can:udp_multicast:{group}", "--no-rerun"],
+                              capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "target_link.faults" in proc.stdout and "PASS" in proc.stdout
+
+
+def test_the_can_budget_refuses_classic_can_at_1_kHz():
+    proc = subprocess.run([*HIL, "run", str(SHORT), "--target", "can:virtual:nobody?bitrate=500000&telemetry=off",
+                           "--no-rerun"], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2
+    assert "(CAN at 500000 bit/s)" in proc.stderr and "Hz fit; the scenario runs at 1000 Hz" in proc.stderr
+
+
+@pytest.mark.parametrize("target, message", [
+    ("can:virtual", "expected can:INTERFACE:CHANNEL"),
+    ("can:virtual:x?tx=0x900", "outside 0…0x7FF"),
+    ("can:no-such-interface:x", "CAN bus can:no-such-interface:x:"),
+])
+def test_bad_can_targets_are_one_line_errors(target, message):
+    proc = subprocess.run([*HIL, "run", str(SHORT), "--target", target, "--no-rerun"],
+                          capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2
+    assert message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
