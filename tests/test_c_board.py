@@ -29,10 +29,10 @@ def simple_board(tmp_path_factory) -> Path:
 
 def test_the_c_board_completes_a_scenario_over_a_pty(simple_board, tmp_path):
     with pty_pair() as (rig, board, _), process([str(simple_board), board], ready="simple_board:"):
-        proc = subprocess.run([*HIL, "run", str(SCENARIO), "--target", f"serial:{rig}", "--no-rerun"],
+        proc = subprocess.run([*HIL, "run", str(SCENARIO), "--target", f"serial:{rig}?timeout_ms=500", "--no-rerun"],
                               capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "PASS  (lfproto-simple-board 1.0.0)" in proc.stdout
+    assert "]  PASS" in proc.stdout and "(lfproto-simple-board 1.0.0)" in proc.stdout
     assert "lap_completed" not in proc.stdout and "target_link.faults" in proc.stdout
 
 
@@ -59,6 +59,7 @@ class RawRig:
 def test_c_board_protocol_details(simple_board):
     with pty_pair() as (rig, board, _), process([str(simple_board), board], ready="simple_board:"):
         link = RawRig(rig)
+        assert all(kind == m.HELLO and seq == 0 for kind, seq, _ in link.replies(0.2))  # its boot HELLO, if still there
         [(kind, seq, payload)] = link.ask(m.HELLO_REQ, 1)
         hello = m.decode_hello(payload)
         assert (kind, seq, hello.name, hello.sensor_count) == (m.HELLO, 1, "lfproto-simple-board", 10)

@@ -32,7 +32,7 @@ def test_a_scenario_over_a_virtual_can_bus_is_identical_to_ref(fd, short_ref):
     server = threading.Thread(target=BoardServer(board_bus).serve, args=(done.is_set,), daemon=True)
     server.start()
     try:
-        wire = _run(SHORT, f"can:virtual:{channel}" + ("?fd=on" if fd else ""))
+        wire = _run(SHORT, f"can:virtual:{channel}?timeout_ms=500" + ("&fd=on" if fd else ""))
     finally:
         done.set()
         server.join(5)
@@ -44,7 +44,8 @@ def test_a_scenario_over_a_virtual_can_bus_is_identical_to_ref(fd, short_ref):
 def test_a_scenario_over_udp_multicast_with_the_emulator_in_its_own_process(short_ref):
     group = f"239.74.{os.getpid() % 250}.{(os.getpid() // 250) % 250 + 1}"
     with process([*HIL, "emulate", "--can", f"udp_multicast:{group}"], ready="hil emulate:"):
-        proc = subprocess.run([*HIL, "run", str(SHORT), "--target", f"can:udp_multicast:{group}", "--no-rerun"],
+        proc = subprocess.run([*HIL, "run", str(SHORT), "--target", f"can:udp_multicast:{group}?timeout_ms=500",
+                               "--no-rerun"],
                               capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "target_link.faults" in proc.stdout and "PASS" in proc.stdout

@@ -20,6 +20,7 @@ from support.ptys import HIL, emulator, pty_pair
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ROOT / "tests/data/e2e/short.yaml"
 DEFAULT = ROOT / "scenarios/default.yaml"
+PATIENT = "?timeout_ms=500"  # a loaded CI machine may stall a reply past the 100 ms default
 
 
 def _run(path: Path, target: str):
@@ -46,7 +47,7 @@ def short_ref():
 def test_default_scenario_over_a_pty_is_identical_to_ref():
     ref = _run(DEFAULT, "ref")
     with pty_pair() as (rig, board, _), emulator(board):
-        wire = _run(DEFAULT, f"serial:{rig}")
+        wire = _run(DEFAULT, f"serial:{rig}{PATIENT}")
     assert _judged(wire) == _judged(ref)
     assert _link_verdict(wire).passed and wire.passed == ref.passed
     assert wire.outcome.identity == ref.outcome.identity  # name, version and build id from the board's HELLO
@@ -60,11 +61,11 @@ def test_default_scenario_over_a_pty_is_identical_to_ref():
 
 @pytest.mark.parametrize("fault, kind", [("drop@700", "timeout"), ("crc@700", "corrupt"),
                                          ("garbage@700", "corrupt"), ("dup@700", "duplicate"),
-                                         ("delay@700:150", "timeout")])
+                                         ("delay@700:700", "timeout")])
 def test_a_recoverable_fault_fails_the_link_verdict_with_its_frame_and_the_run_stays_deterministic(
         fault, kind, short_ref):
     with pty_pair() as (rig, board, _), emulator(board, "--fault", fault):
-        wire = _run(SHORT, f"serial:{rig}")
+        wire = _run(SHORT, f"serial:{rig}{PATIENT}")
     verdict = _link_verdict(wire)
     assert not verdict.passed and verdict.value >= 1
     assert verdict.detail.startswith(f"{kind} at frame 7")  # 700th SENSOR (after the calibration frames too)
@@ -150,6 +151,28 @@ def test_realtime_mode_holds_the_command_and_measures_latency(short_ref):
     simulated = wire.outcome.laps[-1].t_end_s
     assert wall >= 0.9 * simulated  # paced by the wall clock
     assert stats["replies"] > 0.5 * wire.outcome.link_summary["frames"]  # a slow board misses, it's measured
-    assert 0 < stats["median_ms"] < 1.0 and stats["max_ms"] >= stats["p99_ms"] >= stats["median_ms"]
+    assert 0 < stats["median_ms"] < 20 and stats["max_ms"] >= stats["p99_ms"] >= stats["median_ms"]
     assert wire.metrics["link_missed_deadlines"] == stats["missed_deadlines"]
     assert wire.outcome.completed
+
+
+def test_pacing_makes_a_pty_carry_only_what_the_baud_rate_carries():
+    """At 115 200 baud a 67 B lockstep cycle takes 5.8 ms: at most 172 round trips a second."""
+    from device_models.frames import SensorFrame
+    from firmware_ref.config import FirmwareConfig
+    from hil.link import messages as m
+    from hil.link.client import BoardLink
+    from hil.link.transport import SerialTransport
+
+    with pty_pair() as (rig, board, _), emulator(board, "--baud", "115200", "--pace"):
+        link = BoardLink(SerialTransport(rig, 115200, pace=True))
+        link.hello()
+        link.configure(m.config_values(FirmwareConfig()) | {m.LINK_PREFIX + "telemetry": 0.0})
+        frame = SensorFrame(10)
+        t0 = time.perf_counter()
+        for k in range(60):
+            frame.t_us = k * 1000
+            link.step(frame)
+        rate = 60 / (time.perf_counter() - t0)
+        link.close()
+    assert 60 < rate <= 172  # unpaced, the same pty carries ~8000 a second

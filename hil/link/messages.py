@@ -187,15 +187,23 @@ def encode_telemetry(tel: Telemetry) -> bytes:
 def decode_telemetry(payload: bytes, tel: Telemetry) -> None:
     """Refill ``tel`` with the fields the mask names; the others keep their value."""
     (mask,) = _MASK.unpack_from(payload)
-    names = [name for bit, name in enumerate(TELEMETRY_FIELDS) if mask >> bit & 1]
-    values = struct.unpack_from(f"<{len(names)}f", payload, _MASK.size)
-    for name, value in zip(names, values):
+    layout = _LAYOUTS.get(mask) or _layout(mask)
+    for name, value in zip(layout[1], layout[0].unpack_from(payload, _MASK.size)):
         if name == "stop_reason":
-            tel.stop_reason = STOP_REASONS[int(value)] if 0 <= int(value) < len(STOP_REASONS) else "?"
+            value = STOP_REASONS[int(value)] if 0 <= int(value) < len(STOP_REASONS) else "?"
         elif name in _BOOLEAN:
-            setattr(tel, name, value != 0.0)
-        else:
-            setattr(tel, name, value)
+            value = value != 0.0
+        setattr(tel, name, value)
+
+
+_LAYOUTS: dict[int, tuple[struct.Struct, tuple[str, ...]]] = {}
+
+
+def _layout(mask: int) -> tuple[struct.Struct, tuple[str, ...]]:
+    """The values' struct and field names of one mask (a board sends the same mask every step)."""
+    names = tuple(name for bit, name in enumerate(TELEMETRY_FIELDS) if mask >> bit & 1)
+    _LAYOUTS[mask] = layout = (struct.Struct(f"<{len(names)}f"), names)
+    return layout
 
 
 # --------------------------------------------------------------------------- map dump

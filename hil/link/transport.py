@@ -19,7 +19,7 @@ class PortLost(HilError):
 
 
 class Pacer:
-    """Holds a writer to ``baud`` (8N1: 10 bits a byte), so a pty behaves like a UART line."""
+    """Holds each write for its bytes' time at ``baud`` (8N1: 10 bits a byte), so a pty behaves like a UART line."""
 
     def __init__(self, baud: int) -> None:
         self._byte_s = 10.0 / baud
@@ -28,6 +28,8 @@ class Pacer:
     def __call__(self, n_bytes: int) -> None:
         now = time.perf_counter()
         self._free_at = max(now, self._free_at) + n_bytes * self._byte_s
+        if self._free_at - now > 1e-3:
+            time.sleep(self._free_at - now - 5e-4)  # then spin the last half millisecond
         while time.perf_counter() < self._free_at:
             pass
 
@@ -49,12 +51,12 @@ class SerialTransport:
         self._ser.reset_input_buffer()
 
     def write(self, data: bytes) -> None:
+        if self._pace:  # the bytes reach the far end when their last bit would have
+            self._pace(len(data))
         try:
             self._ser.write(data)
         except self._errors as err:
             raise PortLost(f"serial port {self.port}: write failed: {_reason(err)}") from None
-        if self._pace:
-            self._pace(len(data))
 
     def read(self, timeout_s: float) -> bytes:
         try:
