@@ -106,8 +106,10 @@ class FirmwareConfig:
         return math.pi * self.wheel_diameter_m / self.counts_per_rev
 
     def digest(self) -> str:
-        """Short hash of every value: the config part of ``build_id``."""
-        return hashlib.sha256(repr(sorted(asdict(self).items())).encode()).hexdigest()[:8]
+        """Short hash of every value but the bar offset (a run's setting, not the firmware's):
+        the config part of ``build_id``, so one firmware build has one id across an offset sweep."""
+        values = {key: value for key, value in asdict(self).items() if key != "offset_m"}
+        return hashlib.sha256(repr(sorted(values.items())).encode()).hexdigest()[:8]
 
     @classmethod
     def from_scenario(cls, scenario, offset_mm: float | None = None) -> "FirmwareConfig":

@@ -1,36 +1,23 @@
 """The thesis experiments (chapter 5) as batches of runs, and their summary plot.
 
 Runs are independent and seeded, so running them in a process pool gives the
-same records as running them one by one.
+same records as running them one by one (``hil.sweep``).
 """
 
 from __future__ import annotations
 
-import os
 from collections import defaultdict
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from hil.runner import RunPlan
-
-
-def _run_one(args: tuple[RunPlan, Path | None]) -> dict:
-    from hil.api import run_plan
-
-    plan, recording = args
-    return run_plan(plan, recording).record
+from hil.sweep import Job, run_jobs
 
 
 def run_batch(plans: list[RunPlan], recordings: list[Path | None], workers: int | None = None) -> list[dict]:
     """Result records of ``plans`` in order, on up to ``workers`` processes."""
-    workers = workers or min(len(plans), os.cpu_count() or 1)
-    jobs = list(zip(plans, recordings))
-    if workers <= 1 or len(plans) <= 1:
-        return [_run_one(job) for job in jobs]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(_run_one, jobs))
+    return run_jobs([Job(plan, rec) for plan, rec in zip(plans, recordings)], workers)
 
 
 def by_offset(records: list[dict], metric: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -4,7 +4,8 @@ Scenario files under the folders given by ``--hil-scenarios`` (or the ini option
 ``hil_scenarios``) become one item per offset × seed × target. Options:
 ``--hil-target`` (repeatable, default ``ref``), ``--hil-rerun-dir`` (write one
 ``.rrd`` per item), ``--hil-results`` (a results file of every item, also under
-pytest-xdist). The ``hil_run`` fixture runs a scenario from a Python test.
+pytest-xdist), ``--hil-baseline`` (fail the items that regress against stored runs,
+rules from ``--hil-tolerances``). The ``hil_run`` fixture runs a scenario from a Python test.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ import pytest
 from hil.errors import HilError
 
 _RECORD_KEY = "hil_record"
+_NO_BASELINE_KEY = "hil_no_baseline"
+_BASELINE = pytest.StashKey[tuple]()  # (runs by key, tolerances, source)
 
 
 def pytest_addoption(parser) -> None:
@@ -27,6 +30,10 @@ def pytest_addoption(parser) -> None:
                     help="target(s) to run scenario items against (default: ref)")
     group.addoption("--hil-rerun-dir", default=None, metavar="DIR", help="write a .rrd per scenario item")
     group.addoption("--hil-results", default=None, metavar="FILE", help="write a results file of all items")
+    group.addoption("--hil-baseline", default=None, metavar="DIR",
+                    help="fail the items that regress against the runs in DIR (a results store or results file)")
+    group.addoption("--hil-tolerances", default=None, metavar="FILE",
+                    help="tolerance rules for --hil-baseline (default: the shipped hil/tolerances.yaml)")
     parser.addini("hil_scenarios", "folders of scenario files to collect", type="paths", default=[])
 
 
@@ -35,6 +42,52 @@ def pytest_configure(config) -> None:
     _collect_scenario_dirs(config)
     if config.getoption("hil_results") and not hasattr(config, "workerinput"):
         config.pluginmanager.register(_ResultsWriter(config), "hil-results-writer")
+    if config.getoption("hil_baseline"):
+        config.stash[_BASELINE] = _load_baseline(config)
+
+
+def _load_baseline(config) -> tuple:
+    """The baseline runs by (scenario, offset, seed) and the tolerance rules; bad input is a usage error."""
+    from hil.compare import index_runs, load_tolerances
+    from hil.store import load_runs
+
+    base = Path(config.invocation_params.dir)
+    source = base / config.getoption("hil_baseline")
+    tolerances = config.getoption("hil_tolerances")
+    try:
+        runs = index_runs(load_runs(source), f"--hil-baseline {source}")
+        return runs, load_tolerances(base / tolerances if tolerances else None), source
+    except HilError as err:
+        raise pytest.UsageError(str(err)) from None
+
+
+def _baseline_regressions(item, record: dict) -> list[str]:
+    """Lines naming what regressed against the baseline run of this item (none without a baseline)."""
+    from hil.compare import compare_run, firmware_text, run_key
+
+    runs, tolerances, source = item.config.stash[_BASELINE]
+    base = runs.get(run_key(record))
+    if base is None:
+        item.user_properties.append((_NO_BASELINE_KEY, item.nodeid))
+        return []
+    deltas, changes = compare_run(base, record, tolerances)
+    regressions = [c for c in changes if c.regressed] + [d for d in deltas if d.regressed]
+    if not regressions:
+        return []
+    return [f"regressed against the baseline in {source} ({firmware_text(base)}):",
+            *(f"  {r.describe()}" for r in regressions)]
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
+    if not config.getoption("hil_baseline") or hasattr(config, "workerinput"):
+        return
+    missing = [value for reports in terminalreporter.stats.values() for rep in reports
+               if getattr(rep, "when", None) == "call"
+               for key, value in getattr(rep, "user_properties", ()) if key == _NO_BASELINE_KEY]
+    if missing:
+        terminalreporter.write_sep("-", f"hil: {len(missing)} item(s) without a baseline run (not compared)")
+        for nodeid in sorted(missing):
+            terminalreporter.write_line(f"no baseline: {nodeid}")
 
 
 def _scenario_dirs(config) -> list[Path]:
@@ -106,10 +159,12 @@ class ScenarioItem(pytest.Item):
             recording = Path(rerun_dir) / f"{safe}.rrd"
         report = run_plan(self.plan, recording)
         self.user_properties.append((_RECORD_KEY, json.dumps(report.record)))
-        if not report.passed:
-            lines = [v.describe() for v in report.failures]
-            if not report.outcome.completed:
-                lines.insert(0, f"run did not complete: {[lap.stop_reason for lap in report.outcome.laps]}")
+        lines = [v.describe() for v in report.failures]
+        if not report.outcome.completed:
+            lines.insert(0, f"run did not complete: {[lap.stop_reason for lap in report.outcome.laps]}")
+        if _BASELINE in self.config.stash:
+            lines += _baseline_regressions(self, report.record)
+        if lines:
             if recording:
                 lines.append(f"recording: {recording}")
             raise ScenarioFailure("\n".join(lines))

@@ -1,4 +1,4 @@
-"""Result files: ``{"runs": [...]}`` written atomically (see ``docs/results.md``).
+"""Result files: ``{"runs": [...]}`` written atomically and read back (see ``docs/results.md``).
 
 A file is written to a temporary sibling and renamed into place, so a reader
 never sees half a file; an interrupted batch is written with
@@ -7,13 +7,21 @@ never sees half a file; an interrupted batch is written with
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
 import tempfile
 from pathlib import Path
 
+from hil.errors import HilError
+
 RESULTS_FORMAT_VERSION = 1
+SCENARIO_HASH_LENGTH = 12
+# Fields that label a scenario or say which runs to make, not what a run is:
+# offset and seed are keys of their own.
+_UNHASHED = {(): ("schema_version", "name", "description", "extends", "base"),
+             ("robot",): ("offset_mm",), ("run",): ("seeds",)}
 
 
 def _clean(value):
@@ -29,6 +37,26 @@ def _clean(value):
     return value
 
 
+def scenario_hash(scenario) -> str:
+    """Hex digest of the merged scenario content that decides a run, minus offset and seed.
+
+    Names, descriptions, ``extends`` and the offset/seed lists are left out; a track
+    point file counts by its bytes, not its path, so the hash is the same on every machine.
+    """
+    doc = scenario.model_dump(mode="json")
+    for path, keys in _UNHASHED.items():
+        node = doc
+        for part in path:
+            node = node[part]
+        for key in keys:
+            node.pop(key, None)
+    track_file = doc["track"].get("file")
+    if track_file:
+        doc["track"]["file"] = hashlib.sha256(Path(track_file).read_bytes()).hexdigest()
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:SCENARIO_HASH_LENGTH]
+
+
 def run_record(outcome, verdicts, metrics, recording: Path | None) -> dict:
     """The result record of one run (fields documented in docs/results.md)."""
     plan = outcome.plan
@@ -38,6 +66,7 @@ def run_record(outcome, verdicts, metrics, recording: Path | None) -> dict:
     return _clean({
         "scenario": plan.loaded.scenario.name,
         "scenario_file": str(plan.loaded.path),
+        "scenario_hash": scenario_hash(plan.loaded.scenario),
         "target": plan.target,
         "firmware": {"name": outcome.identity.name, "version": outcome.identity.version,
                      "build_id": outcome.identity.build_id},
@@ -52,7 +81,29 @@ def run_record(outcome, verdicts, metrics, recording: Path | None) -> dict:
         "timing": {"sim_time_s": sim_time, "wall_time_s": outcome.wall_time_s, "steps": steps,
                    "real_time_factor": sim_time / outcome.wall_time_s if outcome.wall_time_s > 0 else None},
         "recording": str(recording) if recording else None,
+        "trace": None,
     })
+
+
+def read_results(path: Path) -> list[dict]:
+    """The runs of a results file; a missing or malformed file is a one-line ``HilError``."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise HilError(f"{path}: no such results file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise HilError(f"{path}: cannot read: {getattr(err, 'strerror', None) or err}") from None
+    except json.JSONDecodeError as err:
+        raise HilError(f"{path}:{err.lineno}: not a results file: {err.msg}") from None
+    runs = doc.get("runs") if isinstance(doc, dict) else None
+    if not isinstance(runs, list) or not all(isinstance(r, dict) for r in runs):
+        raise HilError(f"{path}: not a results file: no 'runs' list")
+    for i, run in enumerate(runs):
+        missing = [k for k in ("scenario", "offset_mm", "seed", "firmware", "metrics", "specs") if k not in run]
+        if missing:
+            raise HilError(f"{path}: runs[{i}]: missing field '{missing[0]}'")
+    return runs
 
 
 def write_results(path: Path, runs: list[dict], complete: bool) -> None:

@@ -292,7 +292,7 @@ def test_sigint_during_start_up_is_an_interruption_not_a_traceback(tmp_path):
                           "--no-rerun"], cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         for line in p.stderr:
-            if line.rstrip().endswith("| hil.scenario_loader"):  # imported by the first command module, in main()
+            if line.rsplit("|", 1)[-1].strip() == "hil.scenario_loader":  # imported by a command module, in main()
                 break
         p.send_signal(signal.SIGINT)
         _, stderr = p.communicate(timeout=30)

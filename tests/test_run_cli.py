@@ -24,7 +24,7 @@ TIMEOUT_S = 120
 
 RUN_FIELDS = {"scenario", "scenario_file", "target", "firmware", "seed", "offset_mm", "completed", "passed",
               "laps", "specs", "metrics", "timing", "recording"}
-SPEC_FIELDS = {"name", "measurement", "passed", "value", "limit", "unit", "where_s_m", "where_t_s"}
+SPEC_FIELDS = {"name", "measurement", "passed", "value", "limit", "unit", "where_s_m", "where_t_s", "detail"}
 LAP_FIELDS = {"phase", "completed", "stop_reason", "time_s", "steps"}
 METRIC_FIELDS = {"lap_time_s", "mapping_time_s", "mapping_error_mean_mm", "mapping_error_max_mm",
                  "shape_error_mean_mm", "map_length_error_pct", "max_lateral_error_mm", "max_lateral_accel_mps2"}

@@ -176,3 +176,15 @@ def test_pacing_makes_a_pty_carry_only_what_the_baud_rate_carries():
         rate = 60 / (time.perf_counter() - t0)
         link.close()
     assert 60 < rate <= 172  # unpaced, the same pty carries ~8000 a second
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--port", "/dev/no-such-port"], "serial port /dev/no-such-port:"),
+    (["--port", "/dev/null", "--fault", "explode@10"], "--fault 'explode@10': expected KIND@FRAME"),
+    (["--port", "/dev/null", "--fault", "drop@0"], "FRAME ≥ 1"),
+    (["--port", "/dev/null", "--fault", "delay@5:soon"], "the delay must be a number"),
+])
+def test_bad_emulator_arguments_are_one_line_errors(args, message):
+    proc = subprocess.run([*HIL, "emulate", *args], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2
+    assert message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr

@@ -31,3 +31,5 @@ specs:
     max_mean_mm: 15.0
   stays_on_line:
     reference: sensor_bar
+  lap_time:
+    max_s: 25.0                # the mapping lap (default.yaml's 14 s is for the fast lap): 9.43 m at 0.5 m/s

@@ -1,0 +1,101 @@
+"""``hil sweep SCENARIO``: offsets × seeds on a process pool or a Dask cluster, into the results store."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from hil.commands.run import check_output
+from hil.errors import HilError
+from hil.experiments import by_offset
+from hil.results import write_results
+from hil.runner import expand_runs
+from hil.scenario_loader import load_scenario
+from hil.store import check_store
+from hil.sweep import Job, connect, parse_offsets, run_jobs
+from hil.targets import make_target
+
+DEFAULT_STORE = Path("out/store")
+SUMMARY_METRICS = (("mapping_error_mean_mm", "mapping error [mm]"), ("shape_error_mean_mm", "shape error [mm]"),
+                   ("lap_time_s", "lap time [s]"))
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sweep", help="run a scenario over offsets × seeds, locally or on a Dask cluster",
+                       description="Run a scenario at every offset × seed into the results store, on a local "
+                                   "process pool or on a Dask cluster. Exit 0 all specs pass, 1 a spec failed, "
+                                   "2 bad input.")
+    p.add_argument("scenario", type=Path, help="scenario YAML file")
+    p.add_argument("--offsets", metavar="MM", help="offsets, '50,75,100' or '50:200:25' (default: the scenario's)")
+    p.add_argument("--seeds", type=int, metavar="N", help="seeds 1..N (default: the scenario's)")
+    p.add_argument("--target", default="ref", help="firmware target (default: ref)")
+    p.add_argument("--workers", type=int, metavar="K", help="local processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--store", type=Path, default=DEFAULT_STORE, metavar="DIR",
+                   help=f"results store folder (default {DEFAULT_STORE})")
+    p.add_argument("--json", type=Path, metavar="FILE", help="also write one results file of every run")
+    p.add_argument("--no-rerun", action="store_true", help="do not write Rerun recordings into the store")
+    p.set_defaults(func=main)
+
+
+def _jobs(args) -> list[Job]:
+    loaded = load_scenario(args.scenario)
+    make_target(args.target).close()  # bad target text fails before any run
+    offsets = parse_offsets(args.offsets) if args.offsets is not None else None
+    lo, hi = loaded.scenario.robot.rail_mm
+    for off in offsets or ():
+        if not lo <= off <= hi:
+            raise HilError(f"--offsets: {off:g} mm is outside the bar's rail [{lo:g}, {hi:g}] mm")
+    if args.seeds is not None and args.seeds < 1:
+        raise HilError(f"--seeds: {args.seeds} is not a count ≥ 1")
+    if args.workers is not None and args.workers < 1:
+        raise HilError(f"--workers: {args.workers} is not a count ≥ 1")
+    check_store(args.store)
+    check_output("--json", args.json)
+    if args.scheduler:
+        connect(args.scheduler).close()  # an unreachable scheduler fails before any run
+    seeds = list(range(1, args.seeds + 1)) if args.seeds is not None else None
+    plans = expand_runs(loaded, args.target, offsets, seeds)
+    return [Job(plan, store=args.store, rerun=not args.no_rerun) for plan in plans]
+
+
+def summary_table(records: list[dict]) -> Table:
+    """Mean ± standard deviation of the mean per offset."""
+    table = Table(title="per offset: mean ± SEM over seeds", title_justify="left")
+    table.add_column(escape("offset [mm]"), justify="right")
+    cells: dict[float, list[str]] = {r["offset_mm"]: [] for r in records}
+    for metric, label in SUMMARY_METRICS:
+        table.add_column(escape(label), justify="right")
+        stats = {float(o): (m, e) for o, m, e in zip(*by_offset(records, metric))}
+        for off, row in cells.items():
+            row.append(f"{stats[off][0]:.3g} ± {stats[off][1]:.2g}" if off in stats else "—")
+    table.add_column("passed", justify="right")
+    for off in sorted(cells):
+        runs = [r for r in records if r["offset_mm"] == off]
+        table.add_row(f"{off:g}", *cells[off], f"{sum(r['passed'] for r in runs)}/{len(runs)}")
+    return table
+
+
+def main(args) -> int:
+    jobs = _jobs(args)
+    console = Console(width=None if sys.stdout.isatty() else 110)
+    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
+    console.print(f"{len(jobs)} runs of {jobs[0].plan.loaded.scenario.name} on {where}")
+    wall0 = time.perf_counter()
+    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=Console(stderr=True), transient=not sys.stderr.isatty()) as progress:
+        task = progress.add_task("sweep", total=len(jobs))
+        records = run_jobs(jobs, args.workers, args.scheduler, lambda record: progress.advance(task))
+    wall = time.perf_counter() - wall0
+    console.print(summary_table(records))
+    if args.json is not None:
+        write_results(args.json, records, complete=True)
+    console.print(f"{len(records)} runs in {wall:.1f} s wall; store: {args.store}"
+                  + (f"; results: {args.json}" if args.json else ""))
+    return 0 if all(r["passed"] for r in records) else 1

@@ -1,0 +1,116 @@
+"""Batches of runs on a local process pool or a Dask cluster, in plan order whatever the backend.
+
+Runs are independent and seeded, so the records (apart from ``timing`` and file
+paths) are the same on one process, several, or any Dask cluster.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from hil.errors import HilError
+from hil.runner import RunPlan
+
+SCHEDULER_TIMEOUT_S = 5.0
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run and where its outputs go: a recording path, or a store folder (``rerun``: with ``.rrd``)."""
+
+    plan: RunPlan
+    recording: Path | None = None
+    store: Path | None = None
+    rerun: bool = True
+
+
+def run_job(job: Job) -> dict:
+    """Run, judge and write one job; its result record."""
+    from hil.api import run_plan
+    from hil.store import save
+
+    report = run_plan(job.plan, job.recording)
+    if job.store is not None:
+        save(report, job.store, job.rerun)
+    return report.record
+
+
+def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None = None,
+             on_done: Callable[[dict], None] | None = None) -> list[dict]:
+    """Records of ``jobs`` in order: on a Dask ``scheduler`` address, else on up to ``workers`` processes.
+
+    ``on_done(record)`` is called as each run finishes (in completion order), e.g. a progress bar.
+    """
+    on_done = on_done or (lambda record: None)
+    if scheduler:
+        return _on_dask(jobs, scheduler, on_done)
+    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    if workers <= 1 or len(jobs) <= 1:
+        records = []
+        for job in jobs:
+            records.append(run_job(job))
+            on_done(records[-1])
+        return records
+    records: list[dict | None] = [None] * len(jobs)
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
+        for future in as_completed(futures):
+            records[futures[future]] = future.result()
+            on_done(records[futures[future]])
+    return records
+
+
+def connect(scheduler: str):
+    """A Dask client of the scheduler at ``scheduler``; one-line ``HilError`` when it cannot be reached."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise HilError("--scheduler: dask.distributed is not installed (pip install 'dask[distributed]')") from None
+    try:
+        return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as err:
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise HilError(f"--scheduler: cannot reach '{scheduler}' within {SCHEDULER_TIMEOUT_S:g} s: {reason}") from None
+
+
+def _on_dask(jobs: list[Job], scheduler: str, on_done) -> list[dict]:
+    from distributed import as_completed as dask_completed
+
+    client = connect(scheduler)
+    try:
+        futures = client.map(run_job, jobs, pure=False)
+        index = {future.key: i for i, future in enumerate(futures)}
+        records: list[dict | None] = [None] * len(jobs)
+        for future in dask_completed(futures, loop=client.loop):
+            records[index[future.key]] = future.result()
+            on_done(records[index[future.key]])
+        return records
+    finally:
+        client.close()
+
+
+def parse_offsets(text: str) -> list[float]:
+    """``50,75,100`` or ``50:200:25`` (start:stop:step, stop included) → offsets in mm."""
+    def number(part: str) -> float:
+        try:
+            return float(part)
+        except ValueError:
+            raise HilError(f"--offsets: '{part.strip()}' is not a number of mm in '{text}'") from None
+
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise HilError(f"--offsets: '{text}' is not START:STOP:STEP")
+        start, stop, step = (number(p) for p in parts)
+        if step <= 0 or stop < start:
+            raise HilError(f"--offsets: '{text}' needs STEP > 0 and STOP ≥ START")
+        count = int(round((stop - start) / step)) + 1
+        return [start + i * step for i in range(count) if start + i * step <= stop + 1e-9]
+    offsets = [number(p) for p in text.split(",") if p.strip()]
+    if not offsets:
+        raise HilError("--offsets: no offsets given")
+    return offsets

@@ -1,0 +1,91 @@
+"""`hil sweep`: offsets × seeds on 1 or 2 local processes or a Dask LocalCluster, identical results."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hil import cli
+from hil.errors import HilError
+from hil.store import load_runs, load_trace
+from hil.sweep import parse_offsets
+
+SHORT = Path(__file__).parent / "data" / "e2e" / "short.yaml"
+SWEEP = ("--offsets", "50,125,200", "--seeds", "2")    # 6 runs of the 1.7 m course
+VARYING = ("timing", "recording", "trace")             # wall time and file paths
+
+
+def hil(*args) -> int:
+    return cli.main([str(a) for a in args])
+
+
+def sweep(tmp_path: Path, name: str, *extra) -> tuple[list[dict], dict]:
+    """Run the sweep into its own store; its results file's runs and the traces by run."""
+    store, results = tmp_path / name, tmp_path / f"{name}.json"
+    assert hil("sweep", SHORT, *SWEEP, "--store", store, "--json", results, "--no-rerun", *extra) == 0
+    runs = json.loads(results.read_text())["runs"]
+    traces = {(r["offset_mm"], r["seed"]): load_trace(r) for r in load_runs(store)}
+    return [{k: v for k, v in r.items() if k not in VARYING} for r in runs], traces
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as c:
+        yield c
+
+
+def test_one_worker_two_workers_and_dask_give_identical_results(tmp_path, cluster, capsys):
+    one, one_traces = sweep(tmp_path, "one", "--workers", "1")
+    two, two_traces = sweep(tmp_path, "two", "--workers", "2")
+    dask, dask_traces = sweep(tmp_path, "dask", "--scheduler", cluster.scheduler_address)
+    assert [(r["offset_mm"], r["seed"]) for r in one] == [(o, s) for o in (50.0, 125.0, 200.0) for s in (1, 2)]
+    assert one == two == dask
+    assert len({json.dumps(r["metrics"], sort_keys=True) for r in one}) == 6   # every run is its own
+    for key, trace in one_traces.items():
+        for other in (two_traces[key], dask_traces[key]):
+            assert trace.keys() == other.keys()
+            assert all(np.array_equal(trace[k], other[k]) for k in trace)
+    out = capsys.readouterr().out
+    assert "per offset" in out and "Dask scheduler" in out
+
+
+def test_sweep_defaults_to_the_scenario_lists_and_stores_recordings(tmp_path, capsys):
+    assert hil("sweep", SHORT, "--store", tmp_path / "s", "--workers", "1") == 0
+    assert len(list((tmp_path / "s").rglob("l125-s1.rrd"))) == 1
+
+
+def test_parse_offsets():
+    assert parse_offsets("50,75, 100") == [50.0, 75.0, 100.0]
+    assert parse_offsets("50:200:25") == [50.0, 75.0, 100.0, 125.0, 150.0, 175.0, 200.0]
+    assert parse_offsets("50:60:25") == [50.0]
+    for bad in ("50,abc", "", "50:200", "50:200:0", "200:50:25", "a:b:c"):
+        with pytest.raises(HilError, match="--offsets"):
+            parse_offsets(bad)
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--offsets", "50,x"), "--offsets: 'x' is not a number"),
+    (("--offsets", "5000"), "outside the bar's rail"),
+    (("--seeds", "0"), "--seeds: 0"),
+    (("--workers", "0"), "--workers: 0"),
+    (("--target", "nope"), "unknown target"),
+])
+def test_bad_arguments_are_one_line_exit_2(tmp_path, capsys, args, words):
+    assert hil("sweep", SHORT, "--store", tmp_path / "s", *args) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and not (tmp_path / "s").exists()
+
+
+def test_unreachable_scheduler_is_one_line_exit_2_within_seconds(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("hil.sweep.SCHEDULER_TIMEOUT_S", 1.0)
+    t0 = time.monotonic()
+    assert hil("sweep", SHORT, "--offsets", "100", "--store", tmp_path / "s", "--scheduler", "tcp://127.0.0.1:9") == 2
+    assert time.monotonic() - t0 < 15
+    err = capsys.readouterr().err
+    assert "--scheduler: cannot reach 'tcp://127.0.0.1:9'" in err and err.count("\n") == 1
