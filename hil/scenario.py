@@ -194,10 +194,80 @@ class TyreSpec(Strict):
     mu_longitudinal: PositiveMM = 0.9
 
 
+# the plant values an FMU's parameters can take (``plant.fmu.parameters``): PlantSpec's fields by their
+# dotted path, the wheel diameters and base as the plant has them (true, else the robot's nominal values)
+PLANT_QUANTITIES = (
+    "mass_kg", "yaw_inertia_kgm2", "wheel_inertia_kgm2",
+    "wheel_diameter_left_mm", "wheel_diameter_right_mm", "wheel_base_mm",
+    "motor.rated_voltage_v", "motor.free_speed_rpm", "motor.free_current_a", "motor.stall_torque_nm",
+    "motor.stall_current_a", "motor.gear_ratio", "motor.current_limit_a", "motor.rotor_inertia_kgm2",
+    "motor.backlash_deg", "battery.voltage_v", "battery.internal_resistance_ohm",
+    "tyre.mu_lateral", "tyre.mu_longitudinal",
+)
+PlantQuantity = Literal[PLANT_QUANTITIES]
+# state the reference FMU keeps across a reset (variable → its start parameter), like the Python plant
+# (wheel angles, gear play, engaged flank ±1/0, last wheel acceleration)
+REFERENCE_CARRY = {f"{name}_{side}{unit}": f"{name}_{side}_start{unit}"
+                   for name, unit in (("wheel_angle", "_rad"), ("gap", "_rad"), ("engaged", ""), ("alpha", "_radps2"))
+                   for side in ("left", "right")}
+
+
+class FmuVariables(Strict):
+    """The FMU's variable for each signal of the plant interface; the defaults are the reference FMU's names.
+
+    Inputs (set every period), outputs (read after every step; null = the FMU has none),
+    and the start-pose parameters set at each (re)initialisation.
+    """
+
+    duty_left: str = Field("duty_left", description="input: PWM duty, ±duty_full_scale at ±100 %")
+    duty_right: str = "duty_right"
+    brake: str | None = Field("brake", description="input: terminals shorted at zero duty; null = none")
+    x_m: str = Field("x_m", description="output: wheel-axis midpoint in the world frame")
+    y_m: str = "y_m"
+    theta_rad: str = Field("theta_rad", description="output: heading, CCW from +x, not wrapped")
+    v_mps: str = Field("v_mps", description="output: forward speed")
+    omega_radps: str = Field("omega_radps", description="output: yaw rate")
+    accel_x_mps2: str = Field("accel_x_mps2", description="output: body-frame acceleration (no gravity)")
+    accel_y_mps2: str = "accel_y_mps2"
+    motor_angle_left_rad: str = Field("motor_angle_left_rad",
+                                      description="output: motor angle ÷ gear ratio, what the encoder counts")
+    motor_angle_right_rad: str = "motor_angle_right_rad"
+    vbat_v: str = Field("vbat_v", description="output: battery terminal voltage")
+    wheel_angle_left_rad: str | None = Field("wheel_angle_left_rad", description="output; null = the motor angle")
+    wheel_angle_right_rad: str | None = "wheel_angle_right_rad"
+    v_lat_mps: str | None = Field("v_lat_mps", description="output: sideways speed; null = 0")
+    sliding: str | None = Field("sliding", description="output: lateral friction saturated; null = false")
+    slip_left_mps: str | None = Field("slip_left_mps", description="output: rim − ground speed; null = 0")
+    slip_right_mps: str | None = "slip_right_mps"
+    current_left_a: str | None = Field("current_left_a", description="output: winding current; null = 0")
+    current_right_a: str | None = "current_right_a"
+    x_start_m: str = Field("x_start_m", description="parameter: start pose, set at each (re)initialisation")
+    y_start_m: str = "y_start_m"
+    theta_start_rad: str = "theta_start_rad"
+
+
+class FmuSpec(Strict):
+    """A plant FMU (FMI 2.0 co-simulation) in place of the Python plant; docs/fmu.md."""
+
+    path: str = Field(description="the .fmu file, relative to the file that wrote it (like track.file)")
+    variables: FmuVariables = FmuVariables()
+    parameters: dict[str, PlantQuantity] = Field(
+        default_factory=lambda: {q: q for q in PLANT_QUANTITIES},
+        description="FMU parameter → the plant value (of this section) it is set to; default: the reference FMU's",
+    )
+    start_values: dict[str, float] = Field(default_factory=dict, description="FMU parameter → a number")
+    carry: dict[str, str] = Field(
+        default_factory=lambda: dict(REFERENCE_CARRY),
+        description="FMU variable → the start parameter that takes its value at a reset (the robot carried)",
+    )
+    duty_full_scale: PositiveMM = Field(1.0, description="the duty inputs' value at 100 % PWM")
+
+
 class PlantSpec(Strict):
     """True physical values of the emulated robot."""
 
-    kind: Literal["python"] = "python"
+    kind: Literal["python", "fmu"] = Field("python", description="python: the rig's plant; fmu: plant.fmu")
+    fmu: FmuSpec | None = Field(None, description="the plant FMU (used when kind is fmu)")
     mass_kg: PositiveMM = 0.30
     yaw_inertia_kgm2: PositiveMM = 1.2e-3
     true_wheel_diameter_mm: tuple[float, float] | None = Field(
@@ -211,6 +281,12 @@ class PlantSpec(Strict):
     motor: MotorSpec = MotorSpec()
     battery: BatterySpec = BatterySpec()
     tyre: TyreSpec = TyreSpec()
+
+    @model_validator(mode="after")
+    def _fmu_given(self) -> "PlantSpec":
+        if self.kind == "fmu" and self.fmu is None:
+            raise ValueError("kind 'fmu' needs the 'fmu' section (path, variables)")
+        return self
 
 
 # --------------------------------------------------------------------------- sensors and noise

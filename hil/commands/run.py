@@ -13,8 +13,10 @@ from rich.table import Table
 from hil.api import RunInterrupted, RunReport, record_run, run_plan, with_track
 from hil.errors import HilError
 from hil.results import write_results
+from hil.plant import with_plant
 from hil.runner import RunPlan, expand_runs
 from hil.scenario_loader import load_scenario
+from hil.store import check_store, save
 from hil.targets import make_target
 
 DEFAULT_OUT = Path("out")
@@ -29,7 +31,10 @@ def register(sub) -> None:
     p.add_argument("--offset", type=float, metavar="MM", help="run only this sensor-bar offset (mm)")
     p.add_argument("--seed", type=int, metavar="N", help="run only this seed")
     p.add_argument("--track", type=Path, metavar="FILE", help="replace the track by a point file or a scenario's track")
+    p.add_argument("--plant", metavar="python|fmu[:PATH]", help="replace the scenario's plant: python, "
+                   "its plant.fmu, or the FMU at PATH (docs/fmu.md)")
     p.add_argument("--json", type=Path, metavar="FILE", help="write the results file")
+    p.add_argument("--store", type=Path, metavar="DIR", help="also write each run into this results store")
     rec = p.add_mutually_exclusive_group()
     rec.add_argument("--rerun", type=Path, metavar="FILE", help="recording path (.rrd); several runs get a suffix")
     rec.add_argument("--no-rerun", action="store_true", help="do not write Rerun recordings")
@@ -62,6 +67,8 @@ def plans_from_args(args) -> list[RunPlan]:
     loaded = load_scenario(args.scenario)
     if args.track is not None:
         loaded = with_track(loaded, args.track)
+    if args.plant is not None:
+        loaded = with_plant(loaded, args.plant)
     make_target(args.target).close()  # bad target text fails before any run
     offsets = [args.offset] if args.offset is not None else None
     if args.offset is not None:
@@ -73,6 +80,7 @@ def plans_from_args(args) -> list[RunPlan]:
     seeds = [args.seed] if args.seed is not None else None
     check_output("--json", args.json)
     check_output("--rerun", args.rerun)
+    check_store(args.store)
     return expand_runs(loaded, args.target, offsets, seeds)
 
 
@@ -102,7 +110,8 @@ def main(args) -> int:
     complete = False
     try:
         for plan in plans:
-            rec = None if args.no_rerun else recording_path(plan, args.rerun, len(plans) > 1)
+            recorded_in_store = args.store is not None and args.rerun is None
+            rec = None if args.no_rerun or recorded_in_store else recording_path(plan, args.rerun, len(plans) > 1)
             try:
                 report = run_plan(plan)
             except RunInterrupted as stop:  # keep the interrupted run's record (and recording)
@@ -114,7 +123,13 @@ def main(args) -> int:
                     record_run(report, rec)
                 except OSError as err:
                     raise HilError(f"--rerun: cannot write '{rec}': {err.strerror or err}") from None
+            if args.store is not None and not report.outcome.interrupted:
+                save(report, args.store, rerun=recorded_in_store and not args.no_rerun)
+                rec = report.recording
             console.print(verdict_table(report))
+            for v in report.verdicts:
+                if v.detail and not v.passed:
+                    console.print(escape(f"  {v.name}: {v.detail}"), soft_wrap=True)
             timing = report.record["timing"]
             console.print(f"  {timing['steps']} steps, {timing['sim_time_s']:.2f} s simulated in "
                           f"{timing['wall_time_s']:.2f} s wall" + (escape(f", recording {rec}") if rec else ""))
