@@ -1,0 +1,87 @@
+# Board-side C: the controller port (controller/), the QEMU netduinoplus2 firmware (qemu/),
+# and the host builds of the same sources. One command builds everything:
+#
+#   make -C board            # = all: host + qemu
+#   make -C board host       # host/liblf_controller.so (ctypes tests), host/lf_board (the board on a pty/stdio)
+#   make -C board qemu       # qemu/lf_board.elf (the board on USART1), qemu/lf_echo.elf (raw UART echo)
+#   make -C board BUILD=/tmp/x qemu CFLAGS_EXTRA=-DLF_FAULT_SILENT_AFTER=500   # a board that hangs
+#   make -C board simple-board   # the lead's example board (board/host/Makefile) into BUILD/host
+#
+# BUILD (default board/build) is the output folder; every object goes under it.
+# `hil firmware build [--out DIR]` runs this Makefile.
+
+BUILD        ?= build
+ifeq ($(origin CC),default)
+CC           := gcc
+endif
+ARM_CC       ?= arm-none-eabi-gcc
+CFLAGS_EXTRA ?=
+LF_MAP_CAPACITY_QEMU ?= 2000
+
+THIS     := $(lastword $(MAKEFILE_LIST))
+HERE     := $(dir $(THIS))
+CTRL     := $(HERE)controller
+QEMU_DIR := $(HERE)qemu
+LFP      := $(HERE)lfproto
+CTRL_SRC := $(CTRL)/lf_line.c $(CTRL)/lf_motion.c $(CTRL)/lf_map.c $(CTRL)/lf_controller.c
+CTRL_HDR := $(CTRL)/lf_controller.h $(CTRL)/lf_parts.h
+
+APP_SRC  := $(CTRL)/lf_app.c $(LFP)/lfproto.c $(QEMU_DIR)/lf_board.c
+APP_HDR  := $(CTRL)/lf_app.h $(LFP)/lfproto.h
+
+# the build id: 8 hex digits of a SHA-256 over the sources and the flags that change behaviour
+BUILD_ID := $(shell cat $(CTRL_SRC) $(CTRL_HDR) $(wildcard $(LFP)/*.[ch] $(QEMU_DIR)/*.[ch]) | \
+              { cat; echo '$(CFLAGS_EXTRA) $(LF_MAP_CAPACITY_QEMU)'; } | sha256sum | cut -c1-8)
+
+# the outputs depend on the flags and on this file too: other CFLAGS_EXTRA in the same BUILD rebuilds
+FLAGS_STAMP := $(BUILD)/.cflags
+DEPS_ALL := $(FLAGS_STAMP) $(THIS)
+$(shell mkdir -p $(BUILD) && (echo '$(CFLAGS_EXTRA)' | cmp -s - $(FLAGS_STAMP) || echo '$(CFLAGS_EXTRA)' > $(FLAGS_STAMP)))
+
+WARN     := -std=c99 -Wall -Wextra -Werror -Wshadow
+COMMON   := $(WARN) -O2 -ffp-contract=off -I$(CTRL) -I$(LFP) $(CFLAGS_EXTRA)
+
+HOST_CFLAGS := $(COMMON) -fPIC -DLF_BUILD_ID='"$(BUILD_ID)-host"'
+ARM_ARCH    := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+ARM_CFLAGS  := $(COMMON) $(ARM_ARCH) -ffunction-sections -fdata-sections -fno-common \
+               -DLF_MAP_CAPACITY=$(LF_MAP_CAPACITY_QEMU) -DLF_SEMIHOSTING -I$(QEMU_DIR) \
+               -DLF_BUILD_ID='"$(BUILD_ID)-f405"'
+ARM_LDFLAGS := $(ARM_ARCH) -nostartfiles --specs=nano.specs -T$(QEMU_DIR)/stm32f405.ld \
+               -Wl,--gc-sections -Wl,--no-warn-rwx-segments
+
+.PHONY: all host qemu simple-board clean
+
+all: host qemu
+
+# ------------------------------------------------------------------ host
+host: $(BUILD)/host/liblf_controller.so $(BUILD)/host/lf_board
+
+$(BUILD)/host/liblf_controller.so: $(CTRL_SRC) $(CTRL_HDR) $(DEPS_ALL)
+	@mkdir -p $(@D)
+	$(CC) $(HOST_CFLAGS) -shared -o $@ $(CTRL_SRC) -lm
+
+$(BUILD)/host/lf_board: $(CTRL_SRC) $(CTRL_HDR) $(APP_SRC) $(APP_HDR) $(DEPS_ALL)
+	@mkdir -p $(@D)
+	$(CC) $(HOST_CFLAGS) -DLF_HOST -o $@ $(CTRL_SRC) $(APP_SRC) -lm
+
+# ------------------------------------------------------------------ the lead's host example (board/host/)
+simple-board:
+	$(MAKE) -f $(HERE)host/Makefile BUILD=$(abspath $(BUILD))/host
+
+# ------------------------------------------------------------------ QEMU netduinoplus2 (STM32F405)
+QEMU_BASE := $(QEMU_DIR)/startup.c $(QEMU_DIR)/usart.c
+
+qemu: $(BUILD)/qemu/lf_board.elf $(BUILD)/qemu/lf_echo.elf
+
+$(BUILD)/qemu/lf_board.elf: $(QEMU_BASE) $(CTRL_SRC) $(CTRL_HDR) $(APP_SRC) $(APP_HDR) $(QEMU_DIR)/usart.h \
+		$(QEMU_DIR)/stm32f405.ld $(DEPS_ALL)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(ARM_CFLAGS) $(ARM_LDFLAGS) -o $@ $(QEMU_BASE) $(CTRL_SRC) $(APP_SRC) -lm
+
+$(BUILD)/qemu/lf_echo.elf: $(QEMU_BASE) $(QEMU_DIR)/echo_main.c $(QEMU_DIR)/usart.h $(QEMU_DIR)/stm32f405.ld \
+		$(DEPS_ALL)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(ARM_CFLAGS) $(ARM_LDFLAGS) -o $@ $(QEMU_BASE) $(QEMU_DIR)/echo_main.c
+
+clean:
+	rm -rf $(BUILD)
