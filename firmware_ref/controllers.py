@@ -46,9 +46,14 @@ class PI:
 
 def steering_priority(v_left: float, v_right: float, limit: float) -> tuple[float, float]:
     """Clamp two motor voltages to ±limit keeping their difference (the turn) first:
-    the differential part gets up to ±limit, the common part what is left."""
+    the differential part gets up to ±limit, the common part what is left. When no clamp
+    acts the voltages come back exactly as given (rebuilt from c ± d they could be an ulp
+    off, which the anti-windup of ``PI.commit`` would read as a cut)."""
     d = 0.5 * (v_right - v_left)
     c = 0.5 * (v_right + v_left)
+    room = limit - (d if d >= 0.0 else -d)
+    if room >= 0.0 and -room <= c <= room:
+        return v_left, v_right
     d = limit if d > limit else (-limit if d < -limit else d)
     room = limit - (d if d >= 0.0 else -d)
     c = room if c > room else (-room if c < -room else c)

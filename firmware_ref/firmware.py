@@ -349,16 +349,20 @@ class ReferenceFirmware(ReferenceBase):
                         # steering priority: the difference up to ±V_bat, the common part what is left
                         dif = 0.5 * (y_r - y_l)
                         com = 0.5 * (y_r + y_l)
-                        if dif > vbat:
-                            dif = vbat
-                        elif dif < -vbat:
-                            dif = -vbat
                         room = vbat - (dif if dif >= 0.0 else -dif)
-                        if com > room:
-                            com = room
-                        elif com < -room:
-                            com = -room
-                        volt_l, volt_r = com - dif, com + dif
+                        if room >= 0.0 and -room <= com <= room:
+                            volt_l, volt_r = y_l, y_r  # no clamp acts: exactly the PI outputs
+                        else:
+                            if dif > vbat:
+                                dif = vbat
+                            elif dif < -vbat:
+                                dif = -vbat
+                            room = vbat - (dif if dif >= 0.0 else -dif)
+                            if com > room:
+                                com = room
+                            elif com < -room:
+                                com = -room
+                            volt_l, volt_r = com - dif, com + dif
                         # anti-windup: keep the integrator step unless the cut says it winds up
                         if volt_l < y_l:
                             if cand_l < i_l:

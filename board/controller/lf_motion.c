@@ -77,13 +77,19 @@ void lf_pi_commit(lf_pi *c, float y, float applied)
     }
 }
 
-/* clamp two voltages to ±limit keeping the difference (the turn) first */
+/* clamp two voltages to ±limit keeping the difference (the turn) first; unclamped, they pass unchanged */
 void lf_steering_priority(float v_left, float v_right, float limit, float *out_left, float *out_right)
 {
     float d = 0.5f * (v_right - v_left);
     float c = 0.5f * (v_right + v_left);
-    d = d > limit ? limit : (d < -limit ? -limit : d);
     float room = limit - (d >= 0.0f ? d : -d);
+    if (room >= 0.0f && c >= -room && c <= room) {
+        *out_left = v_left;
+        *out_right = v_right;
+        return;
+    }
+    d = d > limit ? limit : (d < -limit ? -limit : d);
+    room = limit - (d >= 0.0f ? d : -d);
     c = c > room ? room : (c < -room ? -room : c);
     *out_left = c - d;
     *out_right = c + d;
