@@ -64,6 +64,7 @@ def test_c_board_protocol_details(simple_board):
         hello = m.decode_hello(payload)
         assert (kind, seq, hello.name, hello.sensor_count) == (m.HELLO, 1, "lfproto-simple-board", 10)
         assert hello.protocol_version == m.PROTOCOL_VERSION and hello.capabilities == m.CAP_TELEMETRY
+        assert hello.sensor_omit == m.OMIT_GYRO | m.OMIT_ACCEL | m.OMIT_MAG  # SENSOR without the IMU: 30 B
 
         # a long CONFIG in several messages: ACK, then HELLO; unknown keys are ignored
         values = {f"unknown_{i}": float(i) for i in range(60)} | {"sensor_count": 10.0, "link.telemetry": 0.0}
@@ -83,7 +84,8 @@ def test_c_board_protocol_details(simple_board):
         # SENSOR → ACTUATOR only (telemetry off); the same seq again is answered from the cache
         frame = SensorFrame(10)
         frame.adc = [600] * 4 + [3600, 3600] + [600] * 4
-        pack = m.sensor_packer(10)
+        pack = m.sensor_packer(10, hello.sensor_omit)
+        assert len(pack(frame)) == 30
         [(kind, seq, first)] = link.ask(m.SENSOR, 30, pack(frame))
         assert (kind, seq) == (m.ACTUATOR, 30)
         frame.adc = [3600] * 2 + [600] * 8  # a different frame, same seq: still the cached answer

@@ -9,6 +9,7 @@ in a ``hil emulate --can`` process).
 import os
 import subprocess
 import threading
+from contextlib import contextmanager
 
 import pytest
 
@@ -24,19 +25,26 @@ def short_ref():
     return _run(SHORT, "ref")
 
 
-@pytest.mark.parametrize("fd", [False, True])
-def test_a_scenario_over_a_virtual_can_bus_is_identical_to_ref(fd, short_ref):
-    channel = f"hil-test-{os.getpid()}-{fd}"
+@contextmanager
+def virtual_board(channel: str, fd: bool = False):
+    """The reference firmware behind the protocol on a python-can ``virtual`` bus, in a thread."""
     board_bus = CanTransport("virtual", channel, tx_id=CAN_REPLY_ID, rx_id=CAN_REQUEST_ID, fd=fd)
     done = threading.Event()
     server = threading.Thread(target=BoardServer(board_bus).serve, args=(done.is_set,), daemon=True)
     server.start()
     try:
-        wire = _run(SHORT, f"can:virtual:{channel}?timeout_ms=500" + ("&fd=on" if fd else ""))
+        yield
     finally:
         done.set()
         server.join(5)
         board_bus.close()
+
+
+@pytest.mark.parametrize("fd", [False, True])
+def test_a_scenario_over_a_virtual_can_bus_is_identical_to_ref(fd, short_ref):
+    channel = f"hil-test-{os.getpid()}-{fd}"
+    with virtual_board(channel, fd):
+        wire = _run(SHORT, f"can:virtual:{channel}?timeout_ms=500" + ("&fd=on" if fd else ""))
     assert _link_verdict(wire).passed
     assert _judged(wire) == _judged(short_ref)
 
@@ -52,10 +60,12 @@ def test_a_scenario_over_udp_multicast_with_the_emulator_in_its_own_process(shor
 
 
 def test_the_can_budget_refuses_classic_can_at_1_kHz():
-    proc = subprocess.run([*HIL, "run", str(SHORT), "--target", "can:virtual:nobody?bitrate=500000&telemetry=off",
-                           "--no-rerun"], capture_output=True, text=True, timeout=30)
-    assert proc.returncode == 2
-    assert "(CAN at 500000 bit/s)" in proc.stderr and "Hz fit; the scenario runs at 1000 Hz" in proc.stderr
+    from hil.errors import HilError
+
+    channel = f"hil-budget-{os.getpid()}"
+    with virtual_board(channel), pytest.raises(HilError, match=r"\(CAN at 500000 bit/s\).*at most 429 Hz fit; "
+                                                              r"the scenario runs at 1000 Hz"):
+        _run(SHORT, f"can:virtual:{channel}?bitrate=500000&telemetry=off")
 
 
 @pytest.mark.parametrize("target, message", [

@@ -82,6 +82,12 @@ def test_hello_sensor_telemetry_and_map_payloads_round_trip():
     back = SensorFrame(10)
     m.sensor_unpacker(10)(payload, back)
     assert [getattr(back, k) for k in SensorFrame.__slots__] == [getattr(frame, k) for k in SensorFrame.__slots__]
+    compact = m.sensor_packer(10, m.OMIT_ACCEL | m.OMIT_MAG)(frame)
+    assert len(compact) == 36
+    m.sensor_unpacker(10, m.OMIT_ACCEL | m.OMIT_MAG)(compact, back)
+    assert (back.gyro, back.accel, back.mag, back.vbat_adc) == (frame.gyro, [0, 0, 0], [0, 0, 0], 3061)
+    assert m.decode_hello(m.encode_hello(m.Hello("b", "1", "x", sensor_omit=m.OMIT_MAG))).sensor_omit == m.OMIT_MAG
+    assert budget.cycle_bytes(10, False, m.OMIT_ACCEL | m.OMIT_MAG).down == 43
     assert m.ACTUATOR_STRUCT.unpack(m.encode_actuator(ActuatorFrame(-10000, 10000, True))) == (-10000, 10000, 1)
 
     tel = Telemetry()

@@ -169,6 +169,7 @@ lfp_app *lf_app(void)
     app.build_id = lf_controller_build_id();
     app.capabilities = LFP_CAP_TELEMETRY | LFP_CAP_MAP | LFP_CAP_FAST_LAP;
     app.sensor_count = (uint8_t)pending.sensor_count;
+    app.sensor_omit = LFP_OMIT_ACCEL | LFP_OMIT_MAG;  /* the controller reads neither: 12 B less per SENSOR */
     app.config_value = config_value;
     app.config_apply = config_apply;
     app.set_mode = set_mode;

@@ -151,7 +151,9 @@ int main(int argc, char **argv)
     simple_controller controller = { .n = 10, .pitch_m = 0.012, .mapping_speed_mps = 0.5 };
     lfp_app app = {
         .name = "lfproto-simple-board", .version = "1.0.0", .build_id = "simple-p-1",
-        .capabilities = LFP_CAP_TELEMETRY, .sensor_count = 10, .ctx = &controller,
+        .capabilities = LFP_CAP_TELEMETRY, .sensor_count = 10,
+        .sensor_omit = LFP_OMIT_GYRO | LFP_OMIT_ACCEL | LFP_OMIT_MAG, /* it steers by the line sensors alone */
+        .ctx = &controller,
         .config_value = config_value, .config_apply = config_apply, .set_mode = set_mode,
         .step = step, .telemetry = telemetry,
     };

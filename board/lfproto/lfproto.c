@@ -137,7 +137,7 @@ static void reply_hello(lfp_board *b, uint16_t seq)
     *p++ = LFP_PROTOCOL_VERSION;
     *p++ = LFP_FRAME_LAYOUT_VERSION;
     *p++ = a->sensor_count;
-    *p++ = 0;
+    *p++ = a->sensor_omit;
     p = put_u32(p, a->capabilities);
     p = put_text(p, a->name);
     p = put_text(p, a->version);
@@ -173,7 +173,10 @@ static void on_sensor(lfp_board *b, uint16_t seq, const uint8_t *p, size_t len)
     lfp_sensor_frame f;
     lfp_actuator_frame cmd = { 0, 0, 0 };
     if (!a->step) { reply_error(b, seq, LFP_ERR_UNSUPPORTED, "SENSOR: no step"); return; }
-    if (n > LFP_MAX_SENSORS || len != 4u + 2u * n + 4u + 18u + 2u) { reply_error(b, seq, LFP_ERR_BAD_MESSAGE, "SENSOR: wrong length"); return; }
+    int16_t *imu[3] = { f.gyro, f.accel, f.mag };
+    unsigned vectors = 0;
+    for (int v = 0; v < 3; v++) vectors += !(a->sensor_omit >> v & 1u);
+    if (n > LFP_MAX_SENSORS || len != 4u + 2u * n + 4u + 6u * vectors + 2u) { reply_error(b, seq, LFP_ERR_BAD_MESSAGE, "SENSOR: wrong length"); return; }
     memset(&f, 0, sizeof f);
     f.t_us = get_u32(p);
     p += 4;
@@ -181,10 +184,11 @@ static void on_sensor(lfp_board *b, uint16_t seq, const uint8_t *p, size_t len)
     f.enc_left = get_u16(p);
     f.enc_right = get_u16(p + 2);
     p += 4;
-    for (int k = 0; k < 3; k++) f.gyro[k] = (int16_t)get_u16(p + 2 * k);
-    for (int k = 0; k < 3; k++) f.accel[k] = (int16_t)get_u16(p + 6 + 2 * k);
-    for (int k = 0; k < 3; k++) f.mag[k] = (int16_t)get_u16(p + 12 + 2 * k);
-    f.vbat_adc = get_u16(p + 18);
+    for (int v = 0; v < 3; v++) {
+        if (a->sensor_omit >> v & 1u) continue;
+        for (int k = 0; k < 3; k++, p += 2) imu[v][k] = (int16_t)get_u16(p);
+    }
+    f.vbat_adc = get_u16(p);
     b->sensor_frames++;
     a->step(a->ctx, &f, &cmd);
     if (b->telemetry_on && a->telemetry) {

@@ -36,6 +36,8 @@ enum { LFP_HELLO = 0x81, LFP_ACK = 0x82, LFP_ACTUATOR = 0x84, LFP_TELEMETRY = 0x
        LFP_MAP_INFO = 0x86, LFP_MAP_DATA = 0x87, LFP_LOG = 0xE0, LFP_ERROR = 0xE1 };
 /* HELLO capability bits */
 enum { LFP_CAP_TELEMETRY = 0x1, LFP_CAP_MAP = 0x2, LFP_CAP_FAST_LAP = 0x4 };
+/* HELLO byte 3: SensorFrame IMU vectors the board does not read; the rig leaves them out of SENSOR */
+enum { LFP_OMIT_GYRO = 0x1, LFP_OMIT_ACCEL = 0x2, LFP_OMIT_MAG = 0x4 };
 /* MODE values (the order of firmware_ref.interface.MODES) */
 enum { LFP_MODE_IDLE = 0, LFP_MODE_CALIBRATE = 1, LFP_MODE_MAPPING = 2, LFP_MODE_FAST = 3 };
 /* ERROR codes */
@@ -85,6 +87,7 @@ typedef struct {
     const char *name, *version, *build_id;   /* HELLO; build_id may change after config_apply */
     uint32_t capabilities;                  /* LFP_CAP_* */
     uint8_t sensor_count;
+    uint8_t sensor_omit;                    /* LFP_OMIT_*: fewer bytes per SENSOR (omitted vectors read 0) */
     void *ctx;
     void (*config_value)(void *ctx, const char *key, double value);  /* one CONFIG entry */
     int (*config_apply)(void *ctx);                                   /* 0 = accepted */

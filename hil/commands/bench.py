@@ -83,8 +83,8 @@ def run(args: argparse.Namespace) -> int:
                           f"deadlines; latency median {rt['median_ms']:.3f} ms, p99 {rt['p99_ms']:.3f} ms, "
                           f"max {rt['max_ms']:.3f} ms ({rt['replies']} replies)")
             link.realtime = None
-        cycle = budget.cycle_bytes(hello.sensor_count, telemetry=False)
-        with_tel = budget.cycle_bytes(hello.sensor_count, telemetry=True)
+        cycle = budget.cycle_bytes(hello.sensor_count, False, hello.sensor_omit)
+        with_tel = budget.cycle_bytes(hello.sensor_count, True, hello.sensor_omit)
         say(f"budget   {cycle.down} B down + {cycle.up} B up a cycle ({with_tel.up} B up with telemetry):"
                       f" at {baud} baud lockstep fits {budget.uart_max_rate_hz(baud, cycle, False):.0f} Hz"
                       f" ({budget.uart_max_rate_hz(baud, with_tel, False):.0f} Hz with telemetry)"

@@ -33,9 +33,9 @@ class CycleBytes:
         return max(self.down, self.up) if realtime else self.down + self.up
 
 
-def cycle_bytes(n_sensors: int, telemetry: bool) -> CycleBytes:
+def cycle_bytes(n_sensors: int, telemetry: bool, sensor_omit: int = 0) -> CycleBytes:
     up = packet_bytes(m.ACTUATOR_STRUCT.size) + (packet_bytes(TELEMETRY_PAYLOAD) if telemetry else 0)
-    return CycleBytes(packet_bytes(m.sensor_struct(n_sensors).size), up)
+    return CycleBytes(packet_bytes(m.sensor_struct(n_sensors, sensor_omit).size), up)
 
 
 def uart_max_rate_hz(baud: int, cycle: CycleBytes, realtime: bool) -> float:

@@ -87,7 +87,7 @@ class BoardLink:
             self._request(m.CONFIG, payload, (m.ACK,))
         _, reply = self._request(m.CONFIG, payloads[-1], (m.HELLO,))
         self.hello_info = self._check_hello(m.decode_hello(reply))
-        self._sensor_pack = m.sensor_packer(self.hello_info.sensor_count)
+        self._sensor_pack = m.sensor_packer(self.hello_info.sensor_count, self.hello_info.sensor_omit)
         return self.hello_info
 
     def set_mode(self, mode: str) -> None:

@@ -37,6 +37,9 @@ LINK_PREFIX = "link."        # CONFIG keys for the protocol layer, not the firmw
 # ERROR codes
 ERR_BAD_MESSAGE, ERR_BAD_CONFIG, ERR_BAD_MODE, ERR_UNSUPPORTED, ERR_INTERNAL = 1, 2, 3, 4, 5
 
+# HELLO byte 3: SensorFrame fields the board does not read, left out of every SENSOR (0: the full frame)
+OMIT_GYRO, OMIT_ACCEL, OMIT_MAG = 0x1, 0x2, 0x4
+
 # --------------------------------------------------------------------------- HELLO
 _HELLO_HEAD = struct.Struct("<BBBBI")
 
@@ -50,10 +53,12 @@ class Hello:
     sensor_count: int = 10
     protocol_version: int = PROTOCOL_VERSION
     frame_layout_version: int = FRAME_LAYOUT_VERSION
+    sensor_omit: int = 0      # OMIT_* bits
 
 
 def encode_hello(h: Hello) -> bytes:
-    out = _HELLO_HEAD.pack(h.protocol_version, h.frame_layout_version, h.sensor_count, 0, h.capabilities)
+    out = _HELLO_HEAD.pack(h.protocol_version, h.frame_layout_version, h.sensor_count, h.sensor_omit,
+                           h.capabilities)
     for text in (h.name, h.version, h.build_id):
         raw = text.encode()[:255]
         out += bytes((len(raw),)) + raw
@@ -61,7 +66,7 @@ def encode_hello(h: Hello) -> bytes:
 
 
 def decode_hello(payload: bytes) -> Hello:
-    proto, layout, n, _, caps = _HELLO_HEAD.unpack_from(payload)
+    proto, layout, n, omit, caps = _HELLO_HEAD.unpack_from(payload)
     texts, i = [], _HELLO_HEAD.size
     for _ in range(3):
         size = payload[i]
@@ -69,7 +74,8 @@ def decode_hello(payload: bytes) -> Hello:
         i += 1 + size
     if i > len(payload):
         raise ValueError("HELLO strings run past the payload")
-    return Hello(*texts, capabilities=caps, sensor_count=n, protocol_version=proto, frame_layout_version=layout)
+    return Hello(*texts, capabilities=caps, sensor_count=n, protocol_version=proto, frame_layout_version=layout,
+                 sensor_omit=omit)
 
 
 # --------------------------------------------------------------------------- CONFIG
@@ -134,29 +140,48 @@ def decode_mode(payload: bytes) -> str:
     return MODES[payload[0]]
 
 
-def sensor_struct(n_sensors: int) -> struct.Struct:
-    """SENSOR payload: the ``SensorFrame`` fields in order (48 B for 10 sensors, docs/frames.md)."""
-    return struct.Struct(f"<I{n_sensors}H2H3h3h3hH")
+_IMU_PARTS = ((OMIT_GYRO, "gyro"), (OMIT_ACCEL, "accel"), (OMIT_MAG, "mag"))
 
 
-def sensor_packer(n_sensors: int):
+def sensor_struct(n_sensors: int, omit: int = 0) -> struct.Struct:
+    """SENSOR payload: the ``SensorFrame`` fields in order (48 B for 10 sensors, docs/frames.md),
+    less the IMU vectors in ``omit`` (6 B each)."""
+    imu = "".join("3h" for bit, _ in _IMU_PARTS if not omit & bit)
+    return struct.Struct(f"<I{n_sensors}H2H{imu}H")
+
+
+def sensor_packer(n_sensors: int, omit: int = 0):
     """``pack(frame) -> bytes`` for the hot path."""
-    pack = sensor_struct(n_sensors).pack
+    pack = sensor_struct(n_sensors, omit).pack
+    if not omit:
+        def pack_frame(f: SensorFrame) -> bytes:
+            return pack(f.t_us, *f.adc, f.enc_left, f.enc_right, *f.gyro, *f.accel, *f.mag, f.vbat_adc)
+        return pack_frame
+    kept = [name for bit, name in _IMU_PARTS if not omit & bit]
 
-    def pack_frame(f: SensorFrame) -> bytes:
-        return pack(f.t_us, *f.adc, f.enc_left, f.enc_right, *f.gyro, *f.accel, *f.mag, f.vbat_adc)
-    return pack_frame
+    def pack_some(f: SensorFrame) -> bytes:
+        return pack(f.t_us, *f.adc, f.enc_left, f.enc_right, *(v for name in kept for v in getattr(f, name)),
+                    f.vbat_adc)
+    return pack_some
 
 
-def sensor_unpacker(n_sensors: int):
-    """``unpack(payload, frame)``: refills ``frame`` in place."""
-    unpack, n = sensor_struct(n_sensors).unpack, n_sensors
+def sensor_unpacker(n_sensors: int, omit: int = 0):
+    """``unpack(payload, frame)``: refills ``frame`` in place (omitted IMU vectors read 0)."""
+    unpack, n = sensor_struct(n_sensors, omit).unpack, n_sensors
+    kept = [name for bit, name in _IMU_PARTS if not omit & bit]
 
     def unpack_frame(payload: bytes, f: SensorFrame) -> None:
         v = unpack(payload)
         f.t_us, f.adc = v[0], list(v[1:1 + n])
         f.enc_left, f.enc_right = v[1 + n], v[2 + n]
-        f.gyro, f.accel, f.mag, f.vbat_adc = list(v[3 + n:6 + n]), list(v[6 + n:9 + n]), list(v[9 + n:12 + n]), v[12 + n]
+        i = 3 + n
+        for _, name in _IMU_PARTS:
+            if name in kept:
+                setattr(f, name, list(v[i:i + 3]))
+                i += 3
+            else:
+                setattr(f, name, [0, 0, 0])
+        f.vbat_adc = v[i]
     return unpack_frame
 
 

@@ -80,8 +80,7 @@ class LinkTarget(Target):
     def open(self, config) -> FirmwareIdentity:
         self.link = BoardLink(self.open_transport(), self._timeout_s, self._retries)
         self._rate_hz = config.control_rate_hz
-        self._check_budget(config)
-        self.link.hello()
+        self._check_budget(config, self.link.hello().sensor_omit)
         values = m.config_values(config)
         values[m.LINK_PREFIX + "telemetry"] = float(self.telemetry_on)
         hello = self.link.configure(values)
@@ -91,8 +90,8 @@ class LinkTarget(Target):
         self.step = self.link.step_realtime if self.realtime else self.link.step
         return FirmwareIdentity(hello.name, hello.version, hello.build_id)
 
-    def _check_budget(self, config) -> None:
-        cycle = budget.cycle_bytes(config.sensor_count, self.telemetry_on)
+    def _check_budget(self, config, sensor_omit: int) -> None:
+        cycle = budget.cycle_bytes(config.sensor_count, self.telemetry_on, sensor_omit)
         limit = self.max_rate_hz(cycle)
         if limit is None:
             return
