@@ -187,6 +187,19 @@ def test_hil_run_plant_option(reference_fmu, tmp_path):
     assert results["pyt"] == results["fmu"]
 
 
+def test_hil_sweep_plant_option(reference_fmu, tmp_path):
+    metrics = {}
+    for plant in ("python", f"fmu:{reference_fmu}"):
+        out = tmp_path / f"{plant[:3]}.json"
+        done = subprocess.run([sys.executable, "-m", "hil.cli", "sweep", str(SHORT), "--offsets", "100,150",
+                               "--seeds", "1", "--plant", plant, "--store", str(tmp_path / plant[:3]),
+                               "--no-rerun", "--json", str(out)], capture_output=True, text=True, timeout=120,
+                              cwd=tmp_path, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+        assert done.returncode == 0, done.stderr
+        metrics[plant[:3]] = [run["metrics"] for run in json.loads(out.read_text())["runs"]]
+    assert len(metrics["pyt"]) == 2 and metrics["pyt"] == metrics["fmu"]
+
+
 def test_an_fmu_without_carried_state_keeps_the_angles_running(reference_fmu):
     """No ``carry``: a reset starts the FMU afresh (play centred); the rig keeps the encoder angles continuous."""
     loaded = load_scenario(SHORT)

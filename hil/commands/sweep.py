@@ -16,6 +16,7 @@ from hil.errors import HilError
 from hil.experiments import by_offset
 from hil.results import write_results
 from hil.runner import expand_runs
+from hil.plant import with_plant
 from hil.scenario_loader import load_scenario
 from hil.store import check_store
 from hil.sweep import Job, connect, parse_offsets, run_jobs
@@ -35,6 +36,7 @@ def register(sub) -> None:
     p.add_argument("--offsets", metavar="MM", help="offsets, '50,75,100' or '50:200:25' (default: the scenario's)")
     p.add_argument("--seeds", type=int, metavar="N", help="seeds 1..N (default: the scenario's)")
     p.add_argument("--target", default="ref", help="firmware target (default: ref)")
+    p.add_argument("--plant", metavar="python|fmu[:PATH]", help="replace the scenario's plant (as hil run --plant)")
     p.add_argument("--workers", type=int, metavar="K", help="local processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786")
     p.add_argument("--store", type=Path, default=DEFAULT_STORE, metavar="DIR",
@@ -46,6 +48,8 @@ def register(sub) -> None:
 
 def _jobs(args) -> list[Job]:
     loaded = load_scenario(args.scenario)
+    if args.plant is not None:
+        loaded = with_plant(loaded, args.plant)
     make_target(args.target).close()  # bad target text fails before any run
     offsets = parse_offsets(args.offsets) if args.offsets is not None else None
     lo, hi = loaded.scenario.robot.rail_mm
