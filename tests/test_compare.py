@@ -19,7 +19,7 @@ SCHEDULED = REG / "right-angle.yaml"
 UNSCHEDULED = REG / "right-angle-unscheduled.yaml"   # same test name, plain PID
 
 
-def hil(*args) -> int:
+def hil_cli(*args) -> int:
     return cli.main([str(a) for a in args])
 
 
@@ -35,7 +35,7 @@ def results(tmp_path_factory):
 
 def test_scheduling_off_is_flagged_and_the_markdown_names_metric_and_scenario(results, tmp_path, capsys):
     md = tmp_path / "ci" / "comment.md"
-    assert hil("compare", results["base"], results["cand"], "--markdown", md) == 1
+    assert hil_cli("compare", results["base"], results["cand"], "--markdown", md) == 1
     out = capsys.readouterr().out
     assert "REGRESSED" in out and "regression(s)" in out
     text = md.read_text()
@@ -47,7 +47,7 @@ def test_scheduling_off_is_flagged_and_the_markdown_names_metric_and_scenario(re
 
 def test_identical_runs_compare_clean(results, tmp_path, capsys):
     md = tmp_path / "clean.md"
-    assert hil("compare", results["base"], results["again"], "--markdown", md) == 0
+    assert hil_cli("compare", results["base"], results["again"], "--markdown", md) == 0
     assert "no regression in 1" in capsys.readouterr().out
     assert "✅ no regression" in md.read_text() and "REGRESSED" not in md.read_text()
 
@@ -56,10 +56,10 @@ def test_a_looser_tolerance_file_accepts_the_metric_changes_but_not_the_verdict_
     loose = tmp_path / "loose.yaml"
     loose.write_text("default: {worse: ignore}\n")
     md = tmp_path / "loose.md"
-    assert hil("compare", results["base"], results["cand"], "--tolerances", loose, "--markdown", md) == 1
+    assert hil_cli("compare", results["base"], results["cand"], "--tolerances", loose, "--markdown", md) == 1
     text = md.read_text()
     assert "### Verdict changes" in text and "### Metric regressions" not in text
-    assert hil("compare", results["cand"], results["base"], "--tolerances", loose) == 0  # fail → pass is no regression
+    assert hil_cli("compare", results["cand"], results["base"], "--tolerances", loose) == 0  # fail → pass is no regression
 
 
 def test_rules_absolute_relative_direction_and_patterns(tmp_path):
@@ -90,7 +90,7 @@ def test_rules_absolute_relative_direction_and_patterns(tmp_path):
 def test_malformed_tolerance_file_is_one_line_naming_file_and_field(results, tmp_path, capsys, text, words):
     bad = tmp_path / "tol.yaml"
     bad.write_text(text)
-    assert hil("compare", results["base"], results["cand"], "--tolerances", bad) == 2
+    assert hil_cli("compare", results["base"], results["cand"], "--tolerances", bad) == 2
     err = capsys.readouterr().err
     assert words in err and str(bad) in err and err.count("\n") == 1 and "Traceback" not in err
 
@@ -112,7 +112,7 @@ def test_bad_results_input_is_one_line_exit_2(results, tmp_path, capsys, case):
         capsys.readouterr()
     else:
         extra = ["--tolerances", tmp_path / "none.yaml"]
-    assert hil("compare", base, cand, *extra) == 2
+    assert hil_cli("compare", base, cand, *extra) == 2
     err = capsys.readouterr().err
     assert err.startswith("hil: error: ") and err.count("\n") == 1 and "Traceback" not in err
 

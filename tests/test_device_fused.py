@@ -65,7 +65,7 @@ def run_both(scenario, track, steps=2400, seed=3, offset_mm=125.0):
             x, y, th = track.start_pose()
             for w in (fused, composed):
                 w.reset(x - 0.125 * math.cos(th), y - 0.125 * math.sin(th) + 0.004, th + 0.05)
-        a, b = fused.sense(), composed.sense()
+        fused.sense(), composed.sense()
         assert same(state(fused), state(composed)), f"sense() differs at step {k}"
         cmd = make(fused.truth.bar_lateral_m)
         fused.actuate(cmd)

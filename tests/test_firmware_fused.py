@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import random
-from operator import mul, sub
 from pathlib import Path
 
 import numpy as np

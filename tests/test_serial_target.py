@@ -5,7 +5,6 @@ Every test talks real bytes through real ptys to a real ``hil emulate`` process.
 
 import json
 import subprocess
-import sys
 import time
 from pathlib import Path
 

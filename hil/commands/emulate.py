@@ -12,7 +12,7 @@ import sys
 
 from hil.link.board import FAULT_KINDS, BoardServer, Fault
 from hil.link.transport import CanTransport, SerialTransport
-from hil.targets.can import CAN_REPLY_ID, CAN_REQUEST_ID, parse_can_id
+from hil.targets.can import CAN_REPLY_ID, CAN_REQUEST_ID
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
