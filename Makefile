@@ -4,7 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: demo test install bench schema clean
+.PHONY: demo test install system-deps bench schema clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -18,7 +18,10 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/hil demo
 
-test: $(STAMP)
+system-deps:
+	@sh tools/system-deps.sh
+
+test: system-deps $(STAMP)
 	$(BIN)/python -m pytest -n auto -q
 
 bench: $(STAMP)
