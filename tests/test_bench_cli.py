@@ -33,3 +33,17 @@ def test_bench_without_a_board_is_a_one_line_error():
 def test_ports_lists_or_says_none():
     proc = subprocess.run([*HIL, "ports"], capture_output=True, text=True, timeout=30)
     assert proc.returncode == 0 and proc.stdout.strip()
+
+
+def test_bench_over_can_with_the_emulator_in_its_own_process():
+    import os
+
+    from support.ptys import process
+
+    group = f"239.76.{os.getpid() % 250}.1"
+    with process([*HIL, "emulate", "--can", f"udp_multicast:{group}"], ready="hil emulate:"):
+        proc = subprocess.run([*HIL, "bench", "--can", f"udp_multicast:{group}", "--rounds", "200",
+                               "--realtime-s", "0.2", str(SHORT)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "board    firmware_ref" in proc.stdout and "(200 samples)" in proc.stdout
+    assert "CAN at 1 Mbit/s fits 858 Hz" in proc.stdout and f"can:udp_multicast:{group}]  PASS" in proc.stdout

@@ -1,4 +1,4 @@
-"""``hil bench --port PORT [--baud B] [SCENARIO...]``: check a board on the desk.
+"""``hil bench --port PORT [--baud B] | --can INTERFACE:CHANNEL [SCENARIO...]``: check a board on the desk.
 
 Handshake (name, version, build id), lockstep round-trip latency, real-time
 streaming at the control rate (latency, missed deadlines), the link budget, then
@@ -22,16 +22,19 @@ from hil.errors import HilError
 from hil.link import budget
 from hil.link import messages as m
 from hil.link.client import BoardLink
-from hil.link.transport import SerialTransport
+from hil.link.transport import CanTransport, SerialTransport
 from hil.runner import expand_runs
 from hil.scenario_loader import load_scenario
+from hil.targets.can import CAN_REPLY_ID, CAN_REQUEST_ID
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("bench", help="handshake, latency and scenarios against a board on a serial port",
+    parser = subparsers.add_parser("bench", help="handshake, latency and scenarios against a board on a serial port or CAN bus",
                                    description=__doc__.splitlines()[0])
     parser.add_argument("scenarios", nargs="*", type=Path, metavar="SCENARIO", help="scenarios to run after the checks")
-    parser.add_argument("--port", required=True, help="the board's serial port (see `hil ports`)")
+    where = parser.add_mutually_exclusive_group(required=True)
+    where.add_argument("--port", help="the board's serial port (see `hil ports`)")
+    where.add_argument("--can", metavar="INTERFACE:CHANNEL", help="the board on a python-can bus instead")
     parser.add_argument("--baud", type=int, help="baud rate; also checks the link budget (default 115200, unchecked)")
     parser.add_argument("--rounds", type=int, default=2000, help="lockstep round trips to time (default 2000)")
     parser.add_argument("--realtime-s", type=float, default=2.0, help="seconds of real-time streaming (default 2)")
@@ -55,12 +58,18 @@ def run(args: argparse.Namespace) -> int:
     def say(text: str) -> None:
         console.print(text, soft_wrap=True)
 
-    link = BoardLink(SerialTransport(args.port, baud), timeout_s=0.5)
+    if args.port:
+        transport, target = SerialTransport(args.port, baud), f"serial:{args.port}"
+        target += f"?baud={args.baud}" if args.baud else ""
+    else:
+        interface, _, channel = args.can.partition(":")
+        transport, target = CanTransport(interface, channel, CAN_REQUEST_ID, CAN_REPLY_ID), f"can:{args.can}"
+    link = BoardLink(transport, timeout_s=0.5)
     try:
         hello = link.hello()
         say(f"board    {hello.name} {hello.version}  build {hello.build_id}  protocol {hello.protocol_version}"
-                      f"  frame layout {hello.frame_layout_version}  {hello.sensor_count} sensors"
-                      f"  capabilities {hello.capabilities:#x}")
+            f"  frame layout {hello.frame_layout_version}  {hello.sensor_count} sensors"
+            f"  capabilities {hello.capabilities:#x}")
         config = FirmwareConfig(control_rate_hz=args.rate, sensor_count=hello.sensor_count)
         link.configure(m.config_values(config) | {m.LINK_PREFIX + "telemetry": 0.0})
         link.set_mode("idle")
@@ -85,10 +94,12 @@ def run(args: argparse.Namespace) -> int:
             link.realtime = None
         cycle = budget.cycle_bytes(hello.sensor_count, False, hello.sensor_omit)
         with_tel = budget.cycle_bytes(hello.sensor_count, True, hello.sensor_omit)
-        say(f"budget   {cycle.down} B down + {cycle.up} B up a cycle ({with_tel.up} B up with telemetry):"
-                      f" at {baud} baud lockstep fits {budget.uart_max_rate_hz(baud, cycle, False):.0f} Hz"
-                      f" ({budget.uart_max_rate_hz(baud, with_tel, False):.0f} Hz with telemetry)"
-                      " — a pty or USB CDC port ignores the baud rate")
+        fits = (f"at {baud} baud lockstep fits {budget.uart_max_rate_hz(baud, cycle, False):.0f} Hz"
+                f" ({budget.uart_max_rate_hz(baud, with_tel, False):.0f} Hz with telemetry)"
+                " — a pty or USB CDC port ignores the baud rate") if args.port else (
+                f"CAN at 1 Mbit/s fits {budget.can_max_rate_hz(1_000_000, cycle, False):.0f} Hz, "
+                f"CAN FD {budget.can_max_rate_hz(1_000_000, cycle, True):.0f} Hz")
+        say(f"budget   {cycle.down} B down + {cycle.up} B up a cycle ({with_tel.up} B up with telemetry): {fits}")
         if link.event_count:
             say(f"link     {link.event_count} faults: " + "; ".join(e.describe() for e in link.events[:3]))
     finally:
@@ -97,7 +108,6 @@ def run(args: argparse.Namespace) -> int:
 
     passed = True
     for scenario in loaded:
-        target = f"serial:{args.port}" + (f"?baud={args.baud}" if args.baud else "")
         for plan in expand_runs(scenario, target=target):
             report = run_plan(plan)
             console.print(verdict_table(report))
