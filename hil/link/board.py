@@ -4,16 +4,11 @@
 can be injected at a given sensor frame (1 = the first SENSOR the board answers),
 so the rig's fault handling is tested against real bytes:
 
-==========  ===================================================================
-``drop``    step the firmware, send nothing (the rig's resend gets the cached reply)
-``crc``     send the reply with a broken CRC
-``dup``     send the reply twice
-``garbage`` send random bytes before the reply
-``delay:MS``wait MS milliseconds before replying
-``reset``   lose all state and say HELLO (as a board that rebooted)
-``silent``  stop answering, keep reading
-``exit``    close the port and end the process
-==========  ===================================================================
+- ``drop``: step the firmware, send nothing (the rig's resend gets the cached reply);
+- ``crc``: send the reply with a broken CRC;  ``dup``: send the reply twice;
+- ``garbage``: send random bytes before the reply;  ``delay:MS``: wait MS ms before replying;
+- ``reset``: lose all state and say HELLO (as a board that rebooted);
+- ``silent``: stop answering, keep reading;  ``exit``: close the port and end the process.
 """
 
 from __future__ import annotations
