@@ -139,11 +139,11 @@ def main() -> None:
     cycle, tel = budget.cycle_bytes(10, False), budget.cycle_bytes(10, True)
     print(f"\nbytes per cycle: {cycle.down} down (SENSOR), {cycle.up} up (ACTUATOR), {tel.up} up with TELEMETRY")
     for baud in (115200, 921600, 2_000_000):
-        print(f"  {baud:>9} baud: lockstep ≤ {budget.uart_max_rate_hz(baud, cycle, False):6.0f} Hz "
-              f"({budget.uart_max_rate_hz(baud, tel, False):5.0f} Hz with telemetry), "
-              f"real-time ≤ {budget.uart_max_rate_hz(baud, cycle, True):6.0f} Hz")
+        print(f"  {baud:>9} baud: lockstep ≤ {int(budget.uart_max_rate_hz(baud, cycle, False)):>6} Hz "
+              f"({int(budget.uart_max_rate_hz(baud, tel, False)):>6} Hz with telemetry), "
+              f"real-time ≤ {int(budget.uart_max_rate_hz(baud, cycle, True)):>6} Hz")
     for bitrate, fd in ((500_000, False), (1_000_000, False), (1_000_000, True)):
-        print(f"  {'CAN FD' if fd else 'CAN':>6} {bitrate:>9} bit/s: ≤ {budget.can_max_rate_hz(bitrate, cycle, fd):6.0f} Hz")
+        print(f"  {'CAN FD' if fd else 'CAN':>6} {bitrate:>9} bit/s: ≤ {int(budget.can_max_rate_hz(bitrate, cycle, fd)):>6} Hz")
     with pty_pair() as (rig, board, _), emulator(board):
         serial_rate = scenario_steps_per_s(f"serial:{rig}")
     ref_rate = scenario_steps_per_s("ref")

@@ -15,7 +15,7 @@ def test_bench_reports_identity_latency_deadlines_budget_then_runs_the_scenario(
     assert "board    firmware_ref 0.1.0  build 0.1.0+" in out and "protocol 1" in out
     assert "round trips/s; median" in out and "(300 samples)" in out
     assert "realtime 1000 Hz for 0.5 s:" in out and "missed deadlines; latency median" in out
-    assert "55 B down + 12 B up a cycle" in out and "at 115200 baud lockstep fits 172 Hz" in out
+    assert "55 B down + 12 B up a cycle" in out and "at 115200 baud lockstep fits 171 Hz" in out
     assert "short[l=125mm,seed=1,serial:" in out and "PASS" in out
 
 

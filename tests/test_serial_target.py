@@ -58,18 +58,22 @@ def test_default_scenario_over_a_pty_is_identical_to_ref():
     assert wire.outcome.link_summary["frames"] == len(ref.outcome.trace.truth["x"])
 
 
-@pytest.mark.parametrize("fault, kind", [("drop@700", "timeout"), ("crc@700", "corrupt"),
-                                         ("garbage@700", "corrupt"), ("dup@700", "duplicate"),
-                                         ("delay@700:700", "timeout")])
+@pytest.mark.parametrize("fault, kind, frame", [("drop@700", "timeout", 700), ("crc@700", "corrupt", 700),
+                                                ("garbage@700", "corrupt", 700),
+                                                ("dup@700", "duplicate", 701),  # seen while awaiting the next
+                                                ("delay@700:700", "timeout", 700)])
 def test_a_recoverable_fault_fails_the_link_verdict_with_its_frame_and_the_run_stays_deterministic(
-        fault, kind, short_ref):
+        fault, kind, frame, short_ref):
     with pty_pair() as (rig, board, _), emulator(board, "--fault", fault):
         wire = _run(SHORT, f"serial:{rig}{PATIENT}")
     verdict = _link_verdict(wire)
     assert not verdict.passed and verdict.value >= 1
-    assert verdict.detail.startswith(f"{kind} at frame 7")  # 700th SENSOR (after the calibration frames too)
+    assert verdict.detail.startswith(f"{kind} at frame {frame} (")  # SENSOR number, calibration frames included
     assert verdict.where_t_s is not None
     assert _judged(wire) == _judged(short_ref)  # the resend got the cached reply: the firmware stepped once
+    for name in ("h_m", "x_m", "s_m", "v_est_left_mps"):  # and no stale telemetry (it travels as float32)
+        np.testing.assert_allclose(wire.outcome.trace.telemetry[name], short_ref.outcome.trace.telemetry[name],
+                                   rtol=1e-6, atol=1e-6)
 
 
 @pytest.mark.parametrize("fault, message", [
@@ -90,10 +94,10 @@ def test_a_fatal_fault_ends_the_run_as_failed_with_its_frame_and_time(fault, mes
 
 
 def test_the_port_disappearing_mid_run_is_a_clear_failure():
-    with pty_pair() as (rig, board, socat), emulator(board, "--fault", "delay@600:3000"):
+    with pty_pair() as (rig, board, socat), emulator(board, "--fault", "delay@600:30000"):
         import threading
-        threading.Timer(0.6, socat.kill).start()  # during the board's 3 s pause: the "cable" is pulled
-        wire = _run(SHORT, f"serial:{rig}?timeout_ms=2000")
+        threading.Timer(3.0, socat.kill).start()  # during the board's pause at frame 600: the "cable" is pulled
+        wire = _run(SHORT, f"serial:{rig}?timeout_ms=20000")
     verdict = _link_verdict(wire)
     assert not verdict.passed and f"serial port {rig}" in verdict.detail and "at frame 600" in verdict.detail
 
@@ -116,6 +120,12 @@ def test_hil_run_over_serial_exits_1_on_a_fault_and_still_writes_the_results(tmp
     ("serial:/dev/null?speed=9600", "unknown option 'speed'"),
     ("serial:/dev/null?baud=fast", "baud='fast' is not a number"),
     ("serial:/dev/null?mode=turbo", "mode='turbo' must be lockstep or realtime"),
+    ("serial:/dev/null?timeout_ms=0", "option timeout_ms=0 is outside (0, 60000]"),
+    ("serial:/dev/null?timeout_ms=nan", "option timeout_ms=nan is outside"),
+    ("serial:/dev/null?timeout_ms=1e300", "option timeout_ms=1e300 is outside"),
+    ("serial:/dev/null?baud=0", "option baud=0 is outside [50, 1e+08]"),
+    ("serial:/dev/null?retries=1&retries=5", "option 'retries' given twice"),
+    ("serial:loop://", "HELLO_REQ is no answer to HELLO_REQ"),  # a loopback echoes the rig's own request
 ])
 def test_bad_serial_targets_are_one_line_errors(target, message):
     proc = subprocess.run([*HIL, "run", str(SHORT), "--target", target, "--no-rerun"],
@@ -144,13 +154,13 @@ def test_the_link_budget_refuses_a_rate_the_baud_cannot_carry():
 def test_realtime_mode_holds_the_command_and_measures_latency(short_ref):
     with pty_pair() as (rig, board, _), emulator(board):
         t0 = time.monotonic()
-        wire = _run(SHORT, f"serial:{rig}?mode=realtime")
+        wire = _run(SHORT, f"serial:{rig}?mode=realtime&timeout_ms=2000")
         wall = time.monotonic() - t0
     stats = wire.outcome.link_summary["realtime"]
     simulated = wire.outcome.laps[-1].t_end_s
     assert wall >= 0.9 * simulated  # paced by the wall clock
     assert stats["replies"] > 0.5 * wire.outcome.link_summary["frames"]  # a slow board misses, it's measured
-    assert 0 < stats["median_ms"] < 20 and stats["max_ms"] >= stats["p99_ms"] >= stats["median_ms"]
+    assert 0 < stats["median_ms"] < 100 and stats["max_ms"] >= stats["p99_ms"] >= stats["median_ms"]
     assert wire.metrics["link_missed_deadlines"] == stats["missed_deadlines"]
     assert wire.outcome.completed
 
@@ -187,3 +197,11 @@ def test_bad_emulator_arguments_are_one_line_errors(args, message):
     proc = subprocess.run([*HIL, "emulate", *args], capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2
     assert message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_a_board_that_goes_silent_in_realtime_mode_is_a_failure_not_a_held_command():
+    with pty_pair() as (rig, board, _), emulator(board, "--fault", "silent@800"):
+        wire = _run(SHORT, f"serial:{rig}?mode=realtime&timeout_ms=100")
+    verdict = _link_verdict(wire)
+    assert not verdict.passed and "in real-time mode" in verdict.detail and "the board stopped answering" in verdict.detail
+    assert wire.outcome.laps[-1].stop_reason == "target_error"

@@ -39,7 +39,7 @@ static const double STEER_KD = 5000.0;  /* ... per metre per second of its chang
 static void config_value(void *ctx, const char *key, double value)
 {
     simple_controller *c = ctx;
-    if (strcmp(key, "sensor_count") == 0) c->n = (unsigned)value;
+    if (strcmp(key, "sensor_count") == 0) c->n = value >= 3.0 && value <= LFP_MAX_SENSORS ? (unsigned)value : 0;
     else if (strcmp(key, "sensor_pitch_m") == 0) c->pitch_m = value;
     else if (strcmp(key, "line_color") == 0) c->white_line = value != 0.0;
     else if (strcmp(key, "mapping_speed_mps") == 0) c->mapping_speed_mps = value;

@@ -153,13 +153,14 @@ static void on_config(lfp_board *b, uint16_t seq, const uint8_t *p, size_t len)
     if (len < 1) { reply_error(b, seq, LFP_ERR_BAD_MESSAGE, "CONFIG: empty"); return; }
     while (i < len) {
         size_t n = p[i];
-        if (i + 1 + n + 8 > len || n >= sizeof key) { reply_error(b, seq, LFP_ERR_BAD_MESSAGE, "CONFIG: bad entry"); return; }
-        memcpy(key, p + i + 1, n);
+        if (i + 1 + n + 8 > len) { reply_error(b, seq, LFP_ERR_BAD_MESSAGE, "CONFIG: truncated entry"); return; }
+        i += 1 + n + 8;
+        if (n >= sizeof key) continue;  /* longer than any key a board knows: ignored like an unknown one */
+        memcpy(key, p + i - 8 - n, n);
         key[n] = 0;
-        double value = get_f64(p + i + 1 + n);
+        double value = get_f64(p + i - 8);
         if (strcmp(key, "link.telemetry") == 0) b->telemetry_on = value != 0.0;
         else if (strncmp(key, "link.", 5) != 0 && a->config_value) a->config_value(a->ctx, key, value);
-        i += 1 + n + 8;
     }
     if (!(p[0] & 1u)) { reply(b, LFP_ACK, seq, b->payload); return; }
     if (a->config_apply && a->config_apply(a->ctx) != 0) { reply_error(b, seq, LFP_ERR_BAD_CONFIG, "config rejected"); return; }
@@ -232,6 +233,7 @@ static void on_map(lfp_board *b, uint16_t seq, const uint8_t *p, size_t len)
     if (column >= LFP_MAP_COLUMNS) { reply_error(b, seq, LFP_ERR_BAD_MESSAGE, "MAP_REQ: no such column"); return; }
     int count = a->map_column(a->ctx, column, start, values, MAX_VALUES);
     if (count < 0) count = 0;
+    if (count > (int)MAX_VALUES) count = (int)MAX_VALUES;
     uint8_t *q = b->payload;
     *q++ = column;
     q = put_u32(q, start);
@@ -282,6 +284,7 @@ void lfp_board_init(lfp_board *board, lfp_hal hal, lfp_app *app)
 
 void lfp_board_boot(lfp_board *b)
 {
+    b->has_last = 0;  /* a (re)booted board has no cached answer */
     b->reply_len = 0;
     reply_hello(b, 0);
     b->hal.write(b->hal.ctx, b->reply, (int)b->reply_len);

@@ -81,8 +81,9 @@ typedef struct {
     void *ctx;
 } lfp_hal;
 
-/* The firmware. Any callback may be NULL: the request is then answered with ERROR unsupported
- * (config_value: ignored; telemetry: none sent). Strings stay valid while the board runs. */
+/* The firmware. A NULL callback: step or map_* → the request is answered with ERROR unsupported;
+ * config_value → entries ignored; config_apply, set_mode → accepted; telemetry → none sent.
+ * Config keys are at most 63 bytes (longer ones are ignored). Strings stay valid while the board runs. */
 typedef struct {
     const char *name, *version, *build_id;   /* HELLO; build_id may change after config_apply */
     uint32_t capabilities;                  /* LFP_CAP_* */

@@ -94,11 +94,11 @@ def run(args: argparse.Namespace) -> int:
             link.realtime = None
         cycle = budget.cycle_bytes(hello.sensor_count, False, hello.sensor_omit)
         with_tel = budget.cycle_bytes(hello.sensor_count, True, hello.sensor_omit)
-        fits = (f"at {baud} baud lockstep fits {budget.uart_max_rate_hz(baud, cycle, False):.0f} Hz"
-                f" ({budget.uart_max_rate_hz(baud, with_tel, False):.0f} Hz with telemetry)"
+        fits = (f"at {baud} baud lockstep fits {int(budget.uart_max_rate_hz(baud, cycle, False))} Hz"
+                f" ({int(budget.uart_max_rate_hz(baud, with_tel, False))} Hz with telemetry)"
                 " — a pty or USB CDC port ignores the baud rate") if args.port else (
-                f"CAN at 1 Mbit/s fits {budget.can_max_rate_hz(1_000_000, cycle, False):.0f} Hz, "
-                f"CAN FD {budget.can_max_rate_hz(1_000_000, cycle, True):.0f} Hz")
+                f"CAN at 1 Mbit/s fits {int(budget.can_max_rate_hz(1_000_000, cycle, False))} Hz, "
+                f"CAN FD {int(budget.can_max_rate_hz(1_000_000, cycle, True))} Hz")
         say(f"budget   {cycle.down} B down + {cycle.up} B up a cycle ({with_tel.up} B up with telemetry): {fits}")
         if link.event_count:
             say(f"link     {link.event_count} faults: " + "; ".join(e.describe() for e in link.events[:3]))

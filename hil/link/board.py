@@ -14,6 +14,7 @@ so the rig's fault handling is tested against real bytes:
 from __future__ import annotations
 
 import random
+import struct
 import sys
 import time
 from dataclasses import dataclass
@@ -105,7 +106,7 @@ class BoardServer:
                 return self._fatal(fault)
         try:
             reply = self._answer(msg_type, seq, payload)
-        except (ValueError, IndexError) as err:  # a malformed request: say so, keep serving
+        except (ValueError, IndexError, struct.error) as err:  # a malformed request: say so, keep serving
             reply = encode_packet(m.ERROR, seq, m.encode_text(m.ERR_BAD_MESSAGE, f"{m.NAMES.get(msg_type, msg_type)}: {err}"))
         self._last_request, self._last_reply = (msg_type, seq), reply
         self._send(reply, fault)

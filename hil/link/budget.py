@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from hil.link import messages as m
 from hil.link.framing import CRC_SIZE, HEADER_SIZE
+from hil.link.transport import CAN_FD_SIZES
 
 TELEMETRY_PAYLOAD = 4 + 4 * len(m.TELEMETRY_FIELDS)
 
@@ -49,8 +50,11 @@ def can_frame_bits(data_bytes: int, fd: bool) -> int:
 
 
 def can_bits(n_bytes: int, fd: bool) -> int:
+    """Bits of ``n_bytes`` cut into frames; an FD frame's data is padded to a valid FD length."""
     chunk = 64 if fd else 8
     full, rest = divmod(n_bytes, chunk)
+    if rest and fd:
+        rest = next(size for size in CAN_FD_SIZES if size >= rest)
     return full * can_frame_bits(chunk, fd) + (can_frame_bits(rest, fd) if rest else 0)
 
 

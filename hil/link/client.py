@@ -11,6 +11,7 @@ Real-time: frames leave at the wall-clock control rate, the last command is held
 
 from __future__ import annotations
 
+import struct
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -73,11 +74,12 @@ class BoardLink:
         self._sensor_pack = m.sensor_packer(10)
         self._command = ActuatorFrame()
         self.realtime: RealtimeStats | None = None
+        self.expect_telemetry = False
 
     # ------------------------------------------------------------------ handshake
     def hello(self) -> m.Hello:
         _, payload = self._request(m.HELLO_REQ, b"", (m.HELLO,))
-        self.hello_info = self._check_hello(m.decode_hello(payload))
+        self.hello_info = self._check_hello(self._decode("HELLO", m.decode_hello, payload))
         return self.hello_info
 
     def configure(self, values: dict[str, float]) -> m.Hello:
@@ -86,7 +88,9 @@ class BoardLink:
         for payload in payloads[:-1]:
             self._request(m.CONFIG, payload, (m.ACK,))
         _, reply = self._request(m.CONFIG, payloads[-1], (m.HELLO,))
-        self.hello_info = self._check_hello(m.decode_hello(reply))
+        self.hello_info = self._check_hello(self._decode("HELLO", m.decode_hello, reply))
+        self.expect_telemetry = bool(values.get(m.LINK_PREFIX + "telemetry", 1.0)) and bool(
+            self.hello_info.capabilities & m.CAP_TELEMETRY)
         self._sensor_pack = m.sensor_packer(self.hello_info.sensor_count, self.hello_info.sensor_omit)
         return self.hello_info
 
@@ -109,6 +113,12 @@ class BoardLink:
         self.frames += 1
         self.t_s = frame.t_us * 1e-6
         _, payload = self._request(m.SENSOR, self._sensor_pack(frame), (m.ACTUATOR,))
+        return self._actuator(payload)
+
+    def _actuator(self, payload: bytes) -> ActuatorFrame:
+        if len(payload) != m.ACTUATOR_STRUCT.size:
+            raise TargetError(f"{self.name}: malformed ACTUATOR at frame {self.frames} (t = {self.t_s:.3f} s): "
+                              f"{len(payload)} B, expected {m.ACTUATOR_STRUCT.size}")
         cmd = self._command
         cmd.duty_left, cmd.duty_right, flags = m.ACTUATOR_STRUCT.unpack(payload)
         cmd.brake = bool(flags & 1)
@@ -120,6 +130,7 @@ class BoardLink:
         self._next_tick = time.perf_counter()
         self._sent_at: dict[int, float] = {}
         self._awaiting: int | None = None
+        self._last_reply_at = self._next_tick
 
     def step_realtime(self, frame: SensorFrame) -> ActuatorFrame:
         """Real-time: wait for the tick, send, take whatever replies have arrived (zero-order hold)."""
@@ -128,6 +139,10 @@ class BoardLink:
             self._collect_realtime(self._next_tick - now)
             now = time.perf_counter()
         self._next_tick = max(self._next_tick + self._period_s, now - self._period_s)
+        silent_s = now - self._last_reply_at
+        if silent_s > self.timeout_s * (self.retries + 1):
+            raise TargetError(f"{self.name}: no reply for {silent_s * 1e3:.0f} ms in real-time mode, at frame "
+                              f"{self.frames} (t = {self.t_s:.3f} s): the board stopped answering")
         if self._awaiting is not None:
             stats.missed += 1
             if stats.first_missed_frame is None:
@@ -146,14 +161,13 @@ class BoardLink:
         while self._inbox:
             msg_type, seq, payload = self._inbox.popleft()
             if msg_type == m.ACTUATOR and seq in self._sent_at:
-                self.realtime.latencies_s.append(time.perf_counter() - self._sent_at.pop(seq))
-                cmd = self._command
-                cmd.duty_left, cmd.duty_right, flags = m.ACTUATOR_STRUCT.unpack(payload)
-                cmd.brake = bool(flags & 1)
+                self._last_reply_at = time.perf_counter()
+                self.realtime.latencies_s.append(self._last_reply_at - self._sent_at.pop(seq))
+                self._actuator(payload)
                 if seq == self._awaiting:
                     self._awaiting = None
             elif msg_type == m.TELEMETRY:
-                m.decode_telemetry(payload, self.telemetry)
+                self._decode("TELEMETRY", m.decode_telemetry, payload, self.telemetry)
             else:
                 self._unsolicited(msg_type, seq, payload)
 
@@ -168,7 +182,7 @@ class BoardLink:
         if not self.hello_info or not self.hello_info.capabilities & m.CAP_MAP:
             return MapDump()
         _, payload = self._request(m.MAP_REQ, m.MAP_REQ_STRUCT.pack(m.MAP_REQ_INFO, 0, 0), (m.MAP_INFO,))
-        info = m.decode_map_info(payload)
+        info = self._decode("MAP_INFO", m.decode_map_info, payload)
         columns = {}
         for index, name in enumerate(m.MAP_COLUMNS):
             values = np.empty(info.rows_of(name))
@@ -176,7 +190,7 @@ class BoardLink:
             while start < len(values):
                 _, payload = self._request(m.MAP_REQ, m.MAP_REQ_STRUCT.pack(m.MAP_REQ_COLUMN, index, start),
                                            (m.MAP_DATA,))
-                column, first, chunk = m.decode_map_data(payload, info.value_size)
+                column, first, chunk = self._decode("MAP_DATA", m.decode_map_data, payload, info.value_size)
                 if column != index or first != start or not 0 < len(chunk) <= len(values) - start:
                     raise TargetError(f"{self.name}: MAP_DATA for column {column} rows {first}+{len(chunk)}, "
                                       f"asked for column {index} from row {start} of {len(values)}")
@@ -198,38 +212,67 @@ class BoardLink:
             if attempt:
                 self._resent.append(seq)
             self._write(packet)
-            reply = self._await(seq, msg_type, finals)
+            reply = self._await(seq, packet, msg_type, finals)
             if reply is not None:
                 return reply
         raise TargetError(f"{self.name}: no reply to {m.NAMES[msg_type]} at frame {self.frames} "
                           f"(t = {self.t_s:.3f} s) after {self.retries} resends, "
                           f"{self.timeout_s * 1e3:g} ms each: the board stopped answering")
 
-    def _await(self, seq: int, msg_type: int, finals: tuple[int, ...]) -> tuple[int, bytes] | None:
-        """The final reply to ``seq``, or ``None`` after a timeout or a corrupt packet (resend)."""
+    def _await(self, seq: int, packet: bytes, msg_type: int, finals: tuple[int, ...]) -> tuple[int, bytes] | None:
+        """The final reply to ``seq``, or ``None`` after a timeout (resend).
+
+        A corrupt packet while waiting is answered by one immediate resend within this
+        attempt (the board replays its cached reply); a SENSOR reply whose TELEMETRY was
+        the corrupt packet is asked for again, so the trace never keeps stale telemetry.
+        """
         deadline = time.perf_counter() + self.timeout_s
         bad = self._deframer.bad_packets
+        resent = got_telemetry = False
         while True:
             while self._inbox:
                 rtype, rseq, rpayload = self._inbox.popleft()
-                if rseq == seq:
-                    if rtype in finals:
-                        if self._deframer.bad_packets != bad:
-                            self._event("corrupt", f"{self._deframer.last_error} before the reply to "
-                                                   f"{m.NAMES[msg_type]}, which came intact")
-                        return rtype, rpayload
-                    if rtype == m.TELEMETRY:
-                        m.decode_telemetry(rpayload, self.telemetry)
+                if rseq == seq and rtype == m.TELEMETRY:
+                    self._decode("TELEMETRY", m.decode_telemetry, rpayload, self.telemetry)
+                    got_telemetry = True
+                elif rseq == seq and rtype in finals:
+                    damaged = self._deframer.bad_packets != bad
+                    if damaged and msg_type == m.SENSOR and self.expect_telemetry and not got_telemetry:
+                        if not resent:
+                            self._resend(seq, packet, msg_type, "its TELEMETRY")
+                            resent = True
                         continue
-                self._unsolicited(rtype, rseq, rpayload, msg_type)
-            if self._deframer.bad_packets != bad:
-                self._event("corrupt", f"{self._deframer.last_error} in the reply to {m.NAMES[msg_type]}; resent")
-                return None
+                    if damaged and not resent:
+                        self._event("corrupt", f"{self._deframer.last_error} before the reply to "
+                                               f"{m.NAMES[msg_type]}, which came intact")
+                    return rtype, rpayload
+                else:
+                    self._unsolicited(rtype, rseq, rpayload, msg_type)
+            if self._deframer.bad_packets != bad and not resent:
+                self._resend(seq, packet, msg_type, "the reply")
+                resent = True
             left = deadline - time.perf_counter()
-            if left <= 0:
-                self._event("timeout", f"no reply to {m.NAMES[msg_type]} within {self.timeout_s * 1e3:g} ms; resent")
-                return None
-            self._fill_inbox(left)
+            if left <= 0 and not self._inbox:
+                self._fill_inbox(0.0)  # what is already there counts, however short the timeout
+                if not self._inbox:
+                    self._event("timeout", f"no reply to {m.NAMES[msg_type]} within "
+                                           f"{self.timeout_s * 1e3:g} ms; resent")
+                    return None
+                continue
+            self._fill_inbox(max(left, 0.0))
+
+    def _resend(self, seq: int, packet: bytes, msg_type: int, what: str) -> None:
+        self._event("corrupt", f"{self._deframer.last_error} in {what} of {m.NAMES[msg_type]}; resent")
+        self._resent.append(seq)
+        self._write(packet)
+
+    def _decode(self, kind: str, decode, *args):
+        """A payload decoder whose failure is the board's fault: ``TargetError``, not a traceback."""
+        try:
+            return decode(*args)
+        except (struct.error, ValueError, IndexError, OverflowError) as err:
+            raise TargetError(f"{self.name}: malformed {kind} at frame {self.frames} "
+                              f"(t = {self.t_s:.3f} s): {err}") from None
 
     def _unsolicited(self, rtype: int, rseq: int, payload: bytes, asked: int | None = None) -> None:
         if rtype == m.LOG:

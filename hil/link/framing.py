@@ -64,8 +64,8 @@ def encode_packet(msg_type: int, seq: int, payload: bytes = b"") -> bytes:
 def decode_packet(encoded: bytes) -> tuple[int, int, bytes]:
     """``(type, seq, payload)`` of one packet without its delimiter."""
     body = cobs_decode(encoded)
-    if len(body) < HEADER_SIZE + CRC_SIZE:
-        raise FrameError(f"packet of {len(body)} B is too short")
+    if not HEADER_SIZE + CRC_SIZE <= len(body) <= HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE:
+        raise FrameError(f"packet of {len(body)} B is too short or too long")
     if crc_hqx(body[:-CRC_SIZE], 0xFFFF) != body[-2] | body[-1] << 8:
         raise FrameError("CRC mismatch")
     return body[0], body[1] | body[2] << 8, body[HEADER_SIZE:-CRC_SIZE]

@@ -66,6 +66,8 @@ def encode_hello(h: Hello) -> bytes:
 
 
 def decode_hello(payload: bytes) -> Hello:
+    if payload and payload[0] != PROTOCOL_VERSION:  # the rest is laid out by that other version
+        return Hello("?", "?", "?", protocol_version=payload[0])
     proto, layout, n, omit, caps = _HELLO_HEAD.unpack_from(payload)
     texts, i = [], _HELLO_HEAD.size
     for _ in range(3):
@@ -215,7 +217,7 @@ def decode_telemetry(payload: bytes, tel: Telemetry) -> None:
     layout = _LAYOUTS.get(mask) or _layout(mask)
     for name, value in zip(layout[1], layout[0].unpack_from(payload, _MASK.size)):
         if name == "stop_reason":
-            value = STOP_REASONS[int(value)] if 0 <= int(value) < len(STOP_REASONS) else "?"
+            value = STOP_REASONS[int(value)] if 0 <= value < len(STOP_REASONS) else "?"  # NaN: "?"
         elif name in _BOOLEAN:
             value = value != 0.0
         setattr(tel, name, value)
@@ -239,6 +241,7 @@ MAP_REQ_INFO, MAP_REQ_COLUMN = 0, 1
 MAP_REQ_STRUCT = struct.Struct("<BBI")      # what (info | column), column index, first row
 MAP_INFO_STRUCT = struct.Struct("<IIBBdd")  # rows, profile rows, value size (4|8), flags (bit 0 truncated), v_corner, l
 MAP_DATA_HEAD = struct.Struct("<BIH")       # column index, first row, count; then count values
+MAX_MAP_ROWS = 10_000_000                   # far beyond any board's memory: a larger count is a damaged reply
 
 
 @dataclass(frozen=True)
@@ -266,6 +269,8 @@ def decode_map_info(payload: bytes) -> MapInfo:
     rows, prows, size, flags, v_corner, offset = MAP_INFO_STRUCT.unpack(payload)
     if size not in (4, 8):
         raise ValueError(f"MAP_INFO value size {size} (must be 4 or 8)")
+    if max(rows, prows) > MAX_MAP_ROWS:
+        raise ValueError(f"MAP_INFO announces {max(rows, prows)} rows (at most {MAX_MAP_ROWS})")
     return MapInfo(rows, prows, size, bool(flags & 1), v_corner, offset)
 
 

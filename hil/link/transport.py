@@ -40,13 +40,18 @@ class SerialTransport:
     def __init__(self, port: str, baud: int = 115200, pace: bool = False) -> None:
         import serial
 
+        if baud <= 0:
+            raise HilError(f"serial port {port}: baud rate {baud} must be > 0")
         self.name, self.port, self.baud = f"serial:{port}", port, baud
         self._errors = (serial.SerialException, OSError)
         try:
             self._ser = serial.serial_for_url(port, baudrate=baud, timeout=0, write_timeout=2.0)
         except (serial.SerialException, OSError, ValueError) as err:
             raise HilError(f"serial port {port}: {_reason(err)}") from None
-        self._fd = self._ser.fileno() if hasattr(self._ser, "fileno") else None
+        try:
+            self._fd = self._ser.fileno()
+        except (OSError, ValueError, AttributeError):  # URL handlers (loop://, rfc2217://) have no descriptor
+            self._fd = None
         self._pace = Pacer(baud) if pace else None
         self._ser.reset_input_buffer()
 
@@ -60,11 +65,12 @@ class SerialTransport:
 
     def read(self, timeout_s: float) -> bytes:
         try:
-            if self._fd is not None:
-                if not select.select((self._fd,), (), (), timeout_s)[0]:
-                    return b""
-            else:
+            if self._fd is None:
                 self._ser.timeout = timeout_s
+                first = self._ser.read(1)
+                return first + self._ser.read(self._ser.in_waiting) if first else b""
+            if not select.select((self._fd,), (), (), timeout_s)[0]:
+                return b""
             return self._ser.read(4096)
         except self._errors as err:
             raise PortLost(f"serial port {self.port}: {_reason(err)}") from None

@@ -35,7 +35,7 @@ class CanTarget(LinkTarget):
         if not self.interface or not self.channel:
             raise HilError(f"--target can:{spec}: expected can:INTERFACE:CHANNEL, e.g. can:virtual:rig")
         self.fd = _switch(options, "fd", False, self.spec)
-        self.bitrate = int(_number(options, "bitrate", 0, self.spec, int)) or None
+        self.bitrate = int(_number(options, "bitrate", 0, self.spec, int, high=20_000_000)) or None
         self.tx_id = parse_can_id(options.get("tx", hex(CAN_REQUEST_ID)), self.spec)
         self.rx_id = parse_can_id(options.get("rx", hex(CAN_REPLY_ID)), self.spec)
 

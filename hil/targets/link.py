@@ -9,6 +9,7 @@ Options follow the port after ``?``, e.g. ``serial:/dev/ttyACM0?baud=921600&mode
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from urllib.parse import parse_qsl
@@ -31,19 +32,24 @@ def split_options(spec: str, kind: str, known: tuple[str, ...]) -> tuple[str, di
     for key, value in pairs:
         if key not in known:
             raise HilError(f"--target {kind}:{spec}: unknown option '{key}' (known: {', '.join(known)})")
+        if key in options:
+            raise HilError(f"--target {kind}:{spec}: option '{key}' given twice")
         options[key] = value
     if not address:
         raise HilError(f"--target {kind}:{spec}: no port given")
     return address, options
 
 
-def _number(options: dict, key: str, default: float, spec: str, kind=float) -> float:
+def _number(options: dict, key: str, default: float, spec: str, kind=float, low: float = 0.0,
+            high: float = math.inf, low_included: bool = True) -> float:
+    """An option's number, within ``[low, high]`` (or ``(low, high]``)."""
     try:
         value = kind(options.get(key, default))
-    except ValueError:
+    except (ValueError, OverflowError):
         raise HilError(f"--target {spec}: option {key}={options[key]!r} is not a number") from None
-    if value < 0:
-        raise HilError(f"--target {spec}: option {key} must be ≥ 0")
+    if not (low <= value if low_included else low < value) or not value <= high:
+        bounds = f"{'[' if low_included else '('}{low:g}, {high:g}]"
+        raise HilError(f"--target {spec}: option {key}={options.get(key, default)} is outside {bounds}")
     return value
 
 
@@ -64,8 +70,8 @@ class LinkTarget(Target):
             raise HilError(f"--target {spec}: option mode={mode!r} must be lockstep or realtime")
         self.realtime = mode == "realtime"
         self.telemetry_on = _switch(options, "telemetry", True, spec)
-        self._timeout_s = _number(options, "timeout_ms", 100.0, spec) / 1e3
-        self._retries = int(_number(options, "retries", 3, spec, int))
+        self._timeout_s = _number(options, "timeout_ms", 100.0, spec, low=0.0, high=60000.0, low_included=False) / 1e3
+        self._retries = int(_number(options, "retries", 3, spec, int, high=100))
         self.link: BoardLink | None = None
         self._rate_hz = 0.0
 

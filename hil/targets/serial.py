@@ -19,7 +19,7 @@ class SerialTarget(LinkTarget):
         port, options = split_options(spec, "serial", LINK_OPTIONS + ("baud", "pace"))
         super().__init__(f"serial:{spec}", options)
         self.port = port
-        self.baud = int(_number(options, "baud", 115200, self.spec, int))
+        self.baud = int(_number(options, "baud", 115200, self.spec, int, low=50, high=100_000_000))
         self._baud_given = "baud" in options
         self._pace = _switch(options, "pace", False, self.spec)
 
