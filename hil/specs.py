@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from hil.evaluation import RunEvaluation, evaluate
+from hil.trace import PHASES
 
 G = 9.81
 
@@ -128,12 +129,20 @@ def judge(outcome, ev: RunEvaluation | None = None) -> tuple[list[Verdict], dict
         last = outcome.laps[-1] if outcome.laps else None
         reason = last.stop_reason if last else "not started"
         verdicts.append(Verdict("lap_completed", reason, False, 0.0, 1.0, "lap",
-                                float(ev.progress_m), float(last.t_end_s) if last else None))
+                                _stop_progress_m(outcome, last), float(last.t_end_s) if last else None))
     metrics = ev.metrics()
     if outcome.target_error or outcome.link_summary:
         verdicts.append(_target_link(outcome))
         metrics.update({f"link_{key}": value for key, value in outcome.link_summary.get("realtime", {}).items()})
     return verdicts, metrics
+
+
+def _stop_progress_m(outcome, last) -> float:
+    """Bar progress (m) where the unfinished lap stopped; 0 before any driven step."""
+    if last is None or last.phase not in PHASES:
+        return 0.0
+    progress = outcome.trace.progress_m[outcome.trace.lap(last.phase)]
+    return float(progress[-1]) if progress.size else 0.0
 
 
 def _target_link(outcome) -> Verdict:

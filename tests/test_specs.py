@@ -71,3 +71,24 @@ def test_profile_violations_hand_worked():
 def test_verdict_reads_like_a_measurement():
     v = Verdict("right_angle_oscillation", "overshoot_mm", False, 4.1, 3.0, "mm", 2.35, 4.7)
     assert v.describe() == "right_angle_oscillation.overshoot_mm = 4.1 mm, limit ≤ 3 mm, FAIL at s = 2.35 m"
+
+
+def test_an_unfinished_lap_is_located_where_it_stopped():
+    """thesis/velocity-profile at l = 200 mm: the mapping lap finishes, the fast lap leaves
+    the line at the first arc; lap_completed points there, not at the mapping lap's end."""
+    from pathlib import Path
+
+    from hil.runner import execute, expand_runs
+    from hil.scenario_loader import load_scenario
+    from hil.specs import judge
+
+    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "thesis" / "velocity-profile.yaml"
+    outcome = execute(expand_runs(load_scenario(scenario), "ref", [200.0])[0])
+    assert [(lap.phase, lap.stop_reason) for lap in outcome.laps] == [("mapping", "lap_done"), ("fast", "off_line")]
+    verdicts, _ = judge(outcome)
+    stop = next(v for v in verdicts if v.name == "lap_completed")
+    fast = outcome.trace.lap("fast")
+    assert stop.measurement == "off_line" and not stop.passed
+    assert stop.where_s_m == pytest.approx(outcome.trace.progress_m[fast][-1])
+    assert 0.5 < stop.where_s_m < 0.5 * outcome.track.length_m  # the first arc, not the lap's end
+    assert stop.where_t_s == pytest.approx(outcome.laps[-1].t_end_s)

@@ -37,8 +37,10 @@ def sweep():
     return run_batch(plans, [None] * len(plans))
 
 
-def test_offset_sweep_runs_complete(sweep):
+def test_offset_sweep_runs_complete_and_meet_their_guards(sweep):
     assert [(r["offset_mm"], r["seed"]) for r in sweep if not r["completed"]] == []
+    failed = [(r["offset_mm"], r["seed"], s["name"], s["value"]) for r in sweep for s in r["specs"] if not s["passed"]]
+    assert failed == []
 
 
 def test_mapping_error_rises_with_offset(sweep):

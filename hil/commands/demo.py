@@ -42,6 +42,18 @@ def _load(folder: Path, name: str):
     return load_scenario(path)
 
 
+def _fast_lap(record: dict) -> str:
+    """How a run's fast lap ended: its time, or why and where it stopped."""
+    lap = next((lap for lap in record.get("laps", []) if lap["phase"] == "fast"), None)
+    if lap is None:
+        return "not run"
+    if lap["completed"]:
+        return f"{lap['time_s']:.2f} s"
+    stop = next((v for v in record["specs"] if v["name"] == "lap_completed"), {})
+    where = stop.get("where_s_m")
+    return f"{lap['stop_reason'].replace('_', ' ')}" + (f" at s = {where:.2f} m" if where is not None else "")
+
+
 def main(args) -> int:
     console = Console(width=None if sys.stdout.isatty() else 110)
     out: Path = args.out
@@ -83,8 +95,9 @@ def main(args) -> int:
                         args.workers)
     records += profile
     off_v, v_corner, _ = by_offset(profile, "corner_speed_mps")
+    fast = {rec["offset_mm"]: _fast_lap(rec) for rec in profile}
     for o, v in zip(off_v, v_corner):
-        console.print(f"  l = {o:5.0f} mm   v_z,max = {v:.3f} m/s")
+        console.print(f"  l = {o:5.0f} mm   v_z,max = {v:.3f} m/s   fast lap: {fast.get(o, 'not run')}")
 
     plot = summary_plot(sweep, profile, out / "summary.png")
     results = out / "results.json"

@@ -30,6 +30,8 @@ specs:
   mapping_error:                 # odometry drift grows with the course: ≈ 0.5 % of its length
     max_mean_mm: 180.0
     max_max_mm: 500.0
+  shape_error:                   # the longest course: 11.7 mm at l = 125 mm, seed 1
+    max_mean_mm: 20.0
   velocity_profile:
     tolerance_pct: 10.0
   lap_time:
