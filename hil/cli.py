@@ -44,6 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hil: interrupted", file=sys.stderr)
         return 130
+    except OSError as err:  # a file or device the commands do not check themselves: one line, not a traceback
+        print(f"hil: error: {err}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -111,6 +111,15 @@ def test_hil_fmu_build_command(tmp_path):
     assert done.returncode == 0, done.stderr
     assert f"wrote {out}" in done.stdout and out.is_file()
     assert validate_fmu(str(out)) == []
+    assert sorted(p.name for p in out.parent.iterdir()) == ["plant.fmu"]  # no partial file left
+
+
+def test_hil_fmu_build_to_an_unwritable_place_is_one_line(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "hil.cli", "fmu", "build", "--out", "/proc/plant.fmu"],
+                          capture_output=True, text=True, timeout=60, cwd=tmp_path,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert done.returncode == 2 and done.stderr.startswith("hil: error: --out: cannot write '/proc/plant.fmu'")
+    assert len(done.stderr.strip().splitlines()) == 1
 
 
 # --------------------------------------------------------------------------- the same robot

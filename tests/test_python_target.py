@@ -52,6 +52,7 @@ def test_module_form_imports_a_module_on_the_path(monkeypatch):
     ("python:no_such_module_xyz:X", "no module 'no_such_module_xyz'"),
     ("python:justtext", "expected python:MODULE:Class"),
     ("python:pathlib:PurePath", "is not a Firmware: no method 'reset'"),
+    (f"python:{SHORT}:X", "is not a Python source file (.py)"),
 ])
 def test_bad_module_or_class_is_a_one_line_error(capsys, spec, words):
     assert hil("run", SHORT, "--target", spec, "--no-rerun") == 2

@@ -217,6 +217,10 @@ def test_bad_target_text_and_wrong_elf_are_one_line_errors(builds, monkeypatch):
         make_target("qemu:?chardev=usb")
     with pytest.raises(HilError, match="unknown option"):
         make_target("qemu:?baud=9600")
+    with pytest.raises(HilError, match="not a 32-bit little-endian ARM ELF"):
+        make_target(f"qemu:{sys.executable}")   # an ELF, but for this host
+    with pytest.raises(HilError, match="not a 32-bit little-endian ARM ELF"):
+        make_target(f"qemu:{Path(__file__)}")   # not an ELF at all
     monkeypatch.setattr("hil.targets.qemu.BOOT_TIMEOUT_S", 1.5)
     target = QemuTarget(str(builds["echo"]))   # boots, but echoes instead of answering
     with pytest.raises(HilError, match="did not answer HELLO"):

@@ -145,19 +145,22 @@ def test_no_rerun_writes_no_recording(tmp_path, monkeypatch, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("bad", ["dir", "file"])
-def test_unwritable_recording_path_is_a_one_line_error_before_any_run(tmp_path, monkeypatch, capsys, bad):
+@pytest.mark.parametrize("option", ["--rerun", "--json"])
+@pytest.mark.parametrize("bad", ["dir", "file", "pseudo_fs"])
+def test_unwritable_output_path_is_a_one_line_error_before_any_run(tmp_path, monkeypatch, capsys, bad, option):
     from hil import cli
 
     blocker = tmp_path / "blocker"
     if bad == "file":
         blocker.write_text("a file, not a folder")
-        target = blocker / "x.rrd"
-    else:
+        target = blocker / "x.out"
+    elif bad == "dir":
         blocker.mkdir()
         target = blocker  # a folder where the file should go
+    else:
+        target = Path("/proc/x.out")  # a folder that exists, where no file can be made
     monkeypatch.chdir(tmp_path)
-    assert cli.main(["run", str(SHORT), "--rerun", str(target)]) == 2
+    assert cli.main(["run", str(SHORT), option, str(target)]) == 2
     out = capsys.readouterr()
-    assert out.err.startswith("hil: error: --rerun:") and len(out.err.strip().splitlines()) == 1
+    assert out.err.startswith(f"hil: error: {option}:") and len(out.err.strip().splitlines()) == 1
     assert str(target) in out.err and "simulated in" not in out.out

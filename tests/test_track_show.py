@@ -71,3 +71,13 @@ def test_bad_point_file_exits_2(tmp_path, capsys, text, message):
     assert main(["track", "show", str(bad)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("option", ["--out", "--rerun"])
+def test_unwritable_output_exits_2_before_drawing(tmp_path, capsys, option):
+    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "default.yaml"
+    args = ["--out", str(tmp_path / "t.png")] if option == "--rerun" else []
+    assert main(["track", "show", str(scenario), *args, option, "/proc/t.out"]) == 2
+    out = capsys.readouterr()
+    assert out.err == f"hil: error: {option}: cannot write '/proc/t.out': No such file or directory\n"
+    assert "wrote" not in out.out

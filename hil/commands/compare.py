@@ -9,7 +9,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from hil.commands.run import check_output
+from hil.output_paths import check_output
 from hil.compare import Comparison, compare_runs, fmt, key_text, load_tolerances, to_markdown, verdict_text
 from hil.errors import HilError
 from hil.store import load_runs

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import os
 import shutil
 import subprocess
 import tempfile
@@ -81,8 +82,14 @@ def build_fmu(out: Path) -> Path:
             lines = done.stderr.strip().splitlines() or ["(no output)"]
             first = next((line for line in lines if " error: " in line), lines[0])
             raise HilError(f"gcc failed to build {MODEL_IDENTIFIER}: {first.replace(str(src) + '/', '')}")
-        out.parent.mkdir(parents=True, exist_ok=True)
-        _zip(stage, out)
+        partial = out.with_name(f".{out.name}.partial")  # renamed into place whole: no half FMU at `out`
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            _zip(stage, partial)
+            os.replace(partial, out)
+        except OSError as err:
+            partial.unlink(missing_ok=True)
+            raise HilError(f"--out: cannot write '{out}': {err.strerror or err}") from None
     problems = validate_fmu(str(out))
     if problems:
         raise HilError(f"{out}: fmpy validation failed: {problems[0]}")

@@ -12,6 +12,7 @@ from rich.table import Table
 
 from hil.api import RunInterrupted, RunReport, record_run, run_plan, with_track
 from hil.errors import HilError
+from hil.output_paths import check_output
 from hil.results import write_results
 from hil.plant import with_plant
 from hil.runner import RunPlan, expand_runs
@@ -48,19 +49,6 @@ def recording_path(plan: RunPlan, requested: Path | None, several: bool) -> Path
         safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", plan.loaded.scenario.name)
         return DEFAULT_OUT / safe / f"{stem}.rrd"
     return requested.with_name(f"{requested.stem}-{stem}{requested.suffix or '.rrd'}") if several else requested
-
-
-def check_output(option: str, path: Path | None) -> None:
-    """Fail before any run (exit 2, one line) when an output file cannot go where it is asked to."""
-    if path is None:
-        return
-    if path.is_dir():
-        raise HilError(f"{option}: '{path}' is a folder, expected a file name")
-    parent = path.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent  # the nearest folder that exists; the missing ones are created on writing
-    if not parent.is_dir():
-        raise HilError(f"{option}: cannot write '{path}': '{parent}' is not a folder")
 
 
 def plans_from_args(args) -> list[RunPlan]:

@@ -11,7 +11,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from hil.commands.run import check_output
+from hil.output_paths import check_output
 from hil.errors import HilError
 from hil.experiments import by_offset
 from hil.results import write_results

@@ -12,6 +12,7 @@ import numpy as np
 from device_models.track import Track, build_track
 from device_models.track_io import read_points
 from hil.errors import HilError
+from hil.output_paths import check_output
 from hil.scenario import TrackSpec
 from hil.scenario_loader import load_scenario
 
@@ -35,6 +36,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_show(args: argparse.Namespace) -> int:
     name, track = load_track(args.file, args.closed)
     png = args.out or DEFAULT_OUT / f"track-{_slug(name)}.png"
+    check_output("--out", png)
+    check_output("--rerun", args.rerun)
     write_png(track, name, png)
     print(f"wrote {png}")
     if args.rerun:

@@ -230,6 +230,19 @@ class QemuProcess:
         self._dir.cleanup()
 
 
+# e_ident: magic, ELFCLASS32, ELFDATA2LSB; e_machine at offset 18: EM_ARM (40), little-endian
+ELF_ARM32_LE = (b"\x7fELF\x01\x01", b"\x28\x00")
+
+
+def _elf_header(path: Path) -> tuple[bytes, bytes] | None:
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(20)
+    except OSError:
+        return None
+    return (head[:6], head[18:20]) if len(head) == 20 else None
+
+
 class QemuTarget(LinkTarget):
     name = "qemu"
 
@@ -249,6 +262,9 @@ class QemuTarget(LinkTarget):
         self.elf = Path(elf) if elf else None
         if self.elf is not None and not self.elf.is_file():
             raise HilError(f"--target qemu:{spec}: no such ELF file '{elf}'")
+        if self.elf is not None and _elf_header(self.elf) != ELF_ARM32_LE:
+            raise HilError(f"--target qemu:{spec}: '{elf}' is not a 32-bit little-endian ARM ELF "
+                           f"(build one with `hil firmware build`)")
         if shutil.which(QEMU) is None:
             raise HilError(f"--target qemu: {QEMU} not found (apt-get install qemu-system-arm)")
         self.qemu: QemuProcess | None = None
