@@ -9,6 +9,7 @@ in a ``hil emulate --can`` process).
 import os
 import subprocess
 import threading
+import time
 from contextlib import contextmanager
 
 import pytest
@@ -47,6 +48,18 @@ def test_a_scenario_over_a_virtual_can_bus_is_identical_to_ref(fd, short_ref):
         wire = _run(SHORT, f"can:virtual:{channel}?timeout_ms=500" + ("&fd=on" if fd else ""))
     assert _link_verdict(wire).passed
     assert _judged(wire) == _judged(short_ref)
+
+
+def test_realtime_mode_over_can_streams_at_the_wall_clock_and_measures_latency():
+    channel = f"hil-test-{os.getpid()}-realtime"
+    with virtual_board(channel, fd=True):
+        t0 = time.monotonic()
+        wire = _run(SHORT, f"can:virtual:{channel}?fd=on&mode=realtime&timeout_ms=2000")
+        wall = time.monotonic() - t0
+    stats = wire.outcome.link_summary["realtime"]
+    assert wire.outcome.completed and wall >= 0.9 * wire.outcome.laps[-1].t_end_s
+    assert stats["replies"] > 0.5 * wire.outcome.link_summary["frames"]
+    assert 0 < stats["median_ms"] < 100 and stats["max_ms"] >= stats["p99_ms"] >= stats["median_ms"]
 
 
 def test_a_scenario_over_udp_multicast_with_the_emulator_in_its_own_process(short_ref):
