@@ -38,7 +38,7 @@ class RunEvaluation:
     max_lateral_t: float | None
     bar_half_width_m: float
     outline_half_width_m: float
-    lap_time_s: float
+    lap_time_s: float | None      # None: the timed lap did not finish
     mapping_time_s: float | None
     map_xy: np.ndarray | None    # mapped line points, world frame
     map_s: np.ndarray | None     # their line arc length (3.5)
@@ -90,7 +90,8 @@ def evaluate(outcome) -> RunEvaluation:
     bar_half = ((robot.sensor_count - 1) * robot.sensor_pitch_mm / 2.0 + scenario.track.line_width_mm / 2.0) / 1e3
 
     fast, mapping = outcome.lap("fast"), outcome.lap("mapping")
-    lap_time = (fast or mapping).time_s if (fast or mapping) else 0.0
+    timed = fast or mapping  # the lap whose time counts: an unfinished one has none
+    lap_time = timed.time_s if timed and timed.completed else None
 
     map_xy = map_s = map_t = err = shape = None
     length_err = None
@@ -123,7 +124,7 @@ def evaluate(outcome) -> RunEvaluation:
         progress_m=float(lap_s[-1]) if lap_s.size else 0.0,
         max_lateral_m=max_lat, max_lateral_s=max_s, max_lateral_t=max_t,
         bar_half_width_m=bar_half, outline_half_width_m=robot.width_mm / 2e3,
-        lap_time_s=float(lap_time), mapping_time_s=mapping.time_s if mapping else None,
+        lap_time_s=lap_time, mapping_time_s=mapping.time_s if mapping and mapping.completed else None,
         map_xy=map_xy, map_s=map_s, map_t=map_t, mapping_error=err, shape_error=shape,
         map_length_error_pct=length_err, profile=profile, corner_speed_mps=v_corner,
         max_lateral_accel_mps2=a_max, max_lateral_accel_s=a_s,

@@ -124,12 +124,18 @@ def judge(outcome, ev: RunEvaluation | None = None) -> tuple[list[Verdict], dict
     if specs.velocity_profile and ev.profile is not None:
         verdicts += _velocity(ev, specs.velocity_profile, outcome.plan.loaded.scenario)
     if specs.lap_time:
-        verdicts.append(_verdict("lap_time", "s", ev.lap_time_s, specs.lap_time.max_s, "s"))
+        if ev.lap_time_s is not None:
+            verdicts.append(_verdict("lap_time", "s", ev.lap_time_s, specs.lap_time.max_s, "s"))
+        else:  # a lap cut short is not a fast one: the time until it stopped, failed
+            timed = outcome.lap("fast") or outcome.lap("mapping")
+            verdicts.append(Verdict("lap_time", "s", False, timed.time_s if timed else 0.0, float(specs.lap_time.max_s),
+                                    "s", detail="the lap did not finish"))
     if not outcome.completed:
         last = outcome.laps[-1] if outcome.laps else None
         reason = last.stop_reason if last else "not started"
-        verdicts.append(Verdict("lap_completed", reason, False, 0.0, 1.0, "lap",
-                                _stop_progress_m(outcome, last), float(last.t_end_s) if last else None))
+        verdicts.append(Verdict("lap_completed", reason, False, 1.0, 0.0, "lap",  # unfinished laps: 1, allowed 0
+                                _stop_progress_m(outcome, last), float(last.t_end_s) if last else None,
+                                detail=f"the {last.phase if last else 'first'} lap stopped: {reason.replace('_', ' ')}"))
     metrics = ev.metrics()
     if outcome.target_error or outcome.link_summary:
         verdicts.append(_target_link(outcome))

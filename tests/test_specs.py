@@ -92,3 +92,24 @@ def test_an_unfinished_lap_is_located_where_it_stopped():
     assert stop.where_s_m == pytest.approx(outcome.trace.progress_m[fast][-1])
     assert 0.5 < stop.where_s_m < 0.5 * outcome.track.length_m  # the first arc, not the lap's end
     assert stop.where_t_s == pytest.approx(outcome.laps[-1].t_end_s)
+
+
+def test_a_lap_cut_short_fails_lap_time_and_has_no_lap_time_metric():
+    """default.yaml at l = 50 mm: the fast lap leaves the line at 7.7 m of 9.4 m in 13.2 s, under the
+    14 s limit; a lap cut short must not pass as a fast one, nor compare as faster."""
+    from pathlib import Path
+
+    from hil.runner import execute, expand_runs
+    from hil.scenario_loader import load_scenario
+    from hil.specs import judge
+
+    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "default.yaml"
+    outcome = execute(expand_runs(load_scenario(scenario), "ref", [50.0], [1])[0])
+    assert outcome.laps[-1].phase == "fast" and outcome.laps[-1].stop_reason == "off_line"
+    verdicts, metrics = judge(outcome)
+    lap_time = next(v for v in verdicts if v.name == "lap_time")
+    assert not lap_time.passed and lap_time.value == pytest.approx(outcome.laps[-1].time_s)
+    assert lap_time.value < lap_time.limit and lap_time.detail == "the lap did not finish"
+    assert metrics["lap_time_s"] is None and metrics["mapping_time_s"] == pytest.approx(outcome.laps[0].time_s)
+    stop = next(v for v in verdicts if v.name == "lap_completed")
+    assert (stop.value, stop.limit, stop.detail) == (1.0, 0.0, "the fast lap stopped: off line")
