@@ -16,6 +16,8 @@ from hil.evaluation import RunEvaluation, evaluate
 from hil.trace import PHASES
 
 G = 9.81
+PHASE_NAMES = {"calibrate": "calibration", "mapping": "mapping lap", "fast": "fast lap"}
+COUNT_UNITS = ("lap", "event")  # units of counts: "1 lap", "2 events"
 
 
 @dataclass(frozen=True)
@@ -33,11 +35,18 @@ class Verdict:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    def quantity(self, x: float) -> str:
+        """``x`` with the verdict's unit, counts in the plural where they are not one."""
+        if not self.unit:
+            return f"{x:.4g}"
+        plural = "s" if self.unit in COUNT_UNITS and x != 1 else ""
+        return f"{x:.4g} {self.unit}{plural}"
+
     def describe(self) -> str:
         where = f" at s = {self.where_s_m:.2f} m" if self.where_s_m is not None else ""
         detail = f" — {self.detail}" if self.detail else ""
-        return (f"{self.name}.{self.measurement} = {self.value:.4g} {self.unit}, "
-                f"limit ≤ {self.limit:.4g} {self.unit}, {'PASS' if self.passed else 'FAIL'}{where}{detail}")
+        return (f"{self.name}.{self.measurement} = {self.quantity(self.value)}, "
+                f"limit ≤ {self.quantity(self.limit)}, {'PASS' if self.passed else 'FAIL'}{where}{detail}")
 
 
 def _verdict(name, measurement, value, limit, unit, s=None, t=None) -> Verdict:
@@ -135,7 +144,7 @@ def judge(outcome, ev: RunEvaluation | None = None) -> tuple[list[Verdict], dict
         reason = last.stop_reason if last else "not started"
         verdicts.append(Verdict("lap_completed", reason, False, 1.0, 0.0, "lap",  # unfinished laps: 1, allowed 0
                                 _stop_progress_m(outcome, last), float(last.t_end_s) if last else None,
-                                detail=f"the {last.phase if last else 'first'} lap stopped: {reason.replace('_', ' ')}"))
+                                detail=f"the {PHASE_NAMES[last.phase] if last else 'run'} stopped: {reason.replace('_', ' ')}"))
     metrics = ev.metrics()
     if outcome.target_error or outcome.link_summary:
         verdicts.append(_target_link(outcome))
@@ -156,11 +165,11 @@ def _target_link(outcome) -> Verdict:
     events, count = outcome.link_events, outcome.link_summary.get("faults", len(outcome.link_events))
     if outcome.target_error:
         t_end = outcome.laps[-1].t_end_s if outcome.laps else None
-        return Verdict("target_link", "errors", False, float(count + 1), 0.0, "events", None, t_end,
+        return Verdict("target_link", "errors", False, float(count + 1), 0.0, "event", None, t_end,
                        outcome.target_error)
     first = events[0] if events else None
     more = f" (and {count - 1} more)" if count > 1 else ""
-    return Verdict("target_link", "faults", count == 0, float(count), 0.0, "events", None,
+    return Verdict("target_link", "faults", count == 0, float(count), 0.0, "event", None,
                    first.t_s if first else None, first.describe() + more if first else "")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from importlib import metadata
 from pathlib import Path
 
@@ -66,3 +67,48 @@ def test_a_module_that_fails_to_import_is_a_one_line_error(tmp_path, capsys):
     assert hil("run", SHORT, "--target", f"python:{broken}:X", "--no-rerun") == 2
     err = capsys.readouterr().err
     assert "SyntaxError" in err and "(line 1)" in err and err.count("\n") == 1
+
+
+FAULTY = '''
+from firmware_ref.firmware import ReferenceFirmware
+
+
+class RaisesAtStep500(ReferenceFirmware):
+    def reset(self, config):
+        super().reset(config)
+        self.steps = 0
+
+    def step(self, frame):
+        self.steps += 1
+        if self.steps == 500:
+            raise ZeroDivisionError("boom in my firmware")
+        return super().step(frame)
+
+
+class ReturnsNothing(ReferenceFirmware):
+    def step(self, frame):
+        super().step(frame)
+
+
+class MapFails(ReferenceFirmware):
+    def export_map(self):
+        raise KeyError("map")
+'''
+
+
+@pytest.mark.parametrize("cls, message", [
+    ("RaisesAtStep500", "RaisesAtStep500.step at t = 0.499 s raised ZeroDivisionError: boom in my firmware"),
+    ("ReturnsNothing", "ReturnsNothing.step at t = 0.000 s returned NoneType, not an ActuatorFrame"),
+    ("MapFails", "MapFails.export_map raised KeyError: 'map'"),
+])
+def test_a_firmware_that_fails_mid_run_fails_the_run_and_keeps_its_results(tmp_path, capsys, cls, message):
+    """Like a board that stops answering: exit 1, the failure in words, results written, no traceback."""
+    (tmp_path / "faulty.py").write_text(FAULTY)
+    results = tmp_path / "r.json"
+    assert hil("run", SHORT, "--target", f"python:{tmp_path / 'faulty.py'}:{cls}", "--json", results,
+               "--no-rerun") == 1
+    out = capsys.readouterr()
+    assert "Traceback" not in out.out + out.err and message in out.out
+    (run,) = json.loads(results.read_text())["runs"]
+    link = next(s for s in run["specs"] if s["name"] == "target_link")
+    assert not link["passed"] and message in link["detail"]

@@ -85,8 +85,7 @@ def verdict_table(report: RunReport) -> Table:
         where = f"s={v.where_s_m:.2f} m" if v.where_s_m is not None else ""
         if v.where_t_s is not None:
             where += f" t={v.where_t_s:.2f} s"
-        unit = f" {v.unit}" if v.unit else ""
-        table.add_row(f"{v.name}.{v.measurement}", f"{v.value:.4g}{unit}", f"≤ {v.limit:.4g}{unit}", where,
+        table.add_row(f"{v.name}.{v.measurement}", v.quantity(v.value), f"≤ {v.quantity(v.limit)}", where,
                       "[green]PASS[/]" if v.passed else "[red]FAIL[/]")
     return table
 

@@ -2,7 +2,10 @@
 
 The class implements ``firmware_ref.interface.Firmware`` and is built without
 arguments; its ``name``, ``version`` and ``build_id`` (read after ``reset``) are the
-identity of the runs, so two versions of a firmware run side by side.
+identity of the runs, so two versions of a firmware run side by side. An exception in
+``reset`` is bad input (exit 2); one in ``step``, ``set_mode`` or ``export_map``, or a
+``step`` that returns no command, fails the run like a board that stops answering
+(``TargetError``), with everything recorded until then.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import sys
 from pathlib import Path
 
 from hil.errors import HilError
-from hil.targets.base import FirmwareIdentity
+from hil.targets.base import FirmwareIdentity, TargetError
 from hil.targets.ref import RefTarget
 
 REQUIRED = ("reset", "set_mode", "step", "export_map")
@@ -86,10 +89,38 @@ class PythonTarget(RefTarget):
             self._fw = cls()
         except Exception as err:
             raise HilError(f"--target {spec_text}: {cls.__name__}() failed: {type(err).__name__}: {err}") from None
-        self.step = self._fw.step  # bound once: the hot path skips a call layer
+        self.step = self._checked_step
         self._spec_text = spec_text
 
+    def _fails(self, what: str, err: Exception) -> TargetError:
+        return TargetError(f"{type(self._fw).__name__}.{what} raised {type(err).__name__}: {err}")
+
+    def _checked_step(self, frame):
+        try:
+            cmd = self._fw.step(frame)
+        except Exception as err:
+            raise self._fails(f"step at t = {frame.t_us / 1e6:.3f} s", err) from None
+        if getattr(cmd, "duty_left", None) is None:
+            raise TargetError(f"{type(self._fw).__name__}.step at t = {frame.t_us / 1e6:.3f} s returned "
+                              f"{type(cmd).__name__}, not an ActuatorFrame")
+        return cmd
+
     def open(self, config) -> FirmwareIdentity:
-        self._fw.reset(config)
+        try:
+            self._fw.reset(config)
+        except Exception as err:
+            raise HilError(f"--target {self._spec_text}: reset raised {type(err).__name__}: {err}") from None
         check_identity(self._spec_text, self._fw)
         return FirmwareIdentity(self._fw.name, self._fw.version, self._fw.build_id)
+
+    def set_mode(self, mode: str) -> None:
+        try:
+            self._fw.set_mode(mode)
+        except Exception as err:
+            raise self._fails(f"set_mode({mode!r})", err) from None
+
+    def export_map(self):
+        try:
+            return self._fw.export_map()
+        except Exception as err:
+            raise self._fails("export_map", err) from None
