@@ -11,6 +11,7 @@ rules from ``--hil-tolerances``). The ``hil_run`` fixture runs a scenario from a
 from __future__ import annotations
 
 import json
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -40,10 +41,41 @@ def pytest_addoption(parser) -> None:
 def pytest_configure(config) -> None:
     config.addinivalue_line("markers", "hil: a scenario run of the HIL rig")
     _collect_scenario_dirs(config)
+    if not hasattr(config, "workerinput"):
+        _check_options(config)
     if config.getoption("hil_results") and not hasattr(config, "workerinput"):
         config.pluginmanager.register(_ResultsWriter(config), "hil-results-writer")
     if config.getoption("hil_baseline"):
         config.stash[_BASELINE] = _load_baseline(config)
+
+
+def _check_options(config) -> None:
+    """Bad --hil-target, --hil-results or --hil-rerun-dir is a usage error before any item runs."""
+    from hil.output_paths import check_output
+    from hil.targets import make_target
+
+    base = Path(config.invocation_params.dir)
+    try:
+        for target in config.getoption("hil_target") or ():
+            try:
+                make_target(target).close()
+            except HilError as err:
+                text = str(err).removeprefix("--target: ").removeprefix(f"--target {target}: ")
+                raise HilError(f"--hil-target {target}: {text}") from None
+        if config.getoption("hil_results"):
+            check_output("--hil-results", base / config.getoption("hil_results"))
+        if config.getoption("hil_rerun_dir"):
+            rerun_dir = base / config.getoption("hil_rerun_dir")
+            if rerun_dir.exists() and not rerun_dir.is_dir():
+                raise HilError(f"--hil-rerun-dir: '{rerun_dir}' is not a folder")
+            try:
+                rerun_dir.mkdir(parents=True, exist_ok=True)
+                with tempfile.TemporaryFile(dir=rerun_dir):
+                    pass
+            except OSError as err:
+                raise HilError(f"--hil-rerun-dir: cannot write into '{rerun_dir}': {err.strerror or err}") from None
+    except HilError as err:
+        raise pytest.UsageError(str(err)) from None
 
 
 def _load_baseline(config) -> tuple:

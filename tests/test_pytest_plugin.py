@@ -92,10 +92,10 @@ def test_collects_one_item_per_offset_seed_and_target_and_none_for_the_base(proj
     assert not any("base.yaml" in line for line in r.outlines)
     assert r.ret == 0
     # every target gives its own items
-    r = run(project, "--hil-scenarios", "scen", "--hil-target", "ref", "--hil-target", "nope", "--collect-only",
-            "-q")
+    can = "can:virtual:hil-collect"  # a target that builds without a board (the bus opens when an item runs)
+    r = run(project, "--hil-scenarios", "scen", "--hil-target", "ref", "--hil-target", can, "--collect-only", "-q")
     ids = {line.strip() for line in r.outlines if "::" in line}
-    assert ids == PASS_IDS | {FAIL_ID} | {i.replace("-ref", "-nope") for i in PASS_IDS | {FAIL_ID}}
+    assert ids == PASS_IDS | {FAIL_ID} | {i.replace("-ref", f"-{can}") for i in PASS_IDS | {FAIL_ID}}
 
 
 def test_without_the_option_no_scenario_is_collected(project):
@@ -165,11 +165,19 @@ def test_failing_item_shows_its_verdicts_and_recording_and_the_results_file_has_
     assert not [p for p in out.parent.iterdir() if p.name != "results.json"]
 
 
-def test_unknown_target_fails_its_items_with_one_line(project):
-    r = run(project, "--hil-scenarios", "scen", "--hil-target", "nope", "-k", "pass")
-    r.assert_outcomes(failed=4)
-    r.stdout.fnmatch_lines(["*--target: unknown target 'nope'*"])
-    assert "Traceback" not in r.stdout.str()
+@pytest.mark.parametrize("option, value, message", [
+    ("--hil-target", "nope", "--hil-target nope: unknown target 'nope' (known: *)"),
+    ("--hil-target", "serial:/dev/x?baud=fast", "--hil-target serial:/dev/x?baud=fast: option baud='fast' is not a number"),
+    ("--hil-results", "{file}/r.json", "--hil-results: cannot write '*/a-file/r.json': '*/a-file' is not a folder"),
+    ("--hil-rerun-dir", "{file}", "--hil-rerun-dir: '*/a-file' is not a folder"),
+    ("--hil-rerun-dir", "{file}/rrd", "--hil-rerun-dir: cannot write into '*/a-file/rrd': Not a directory"),
+])
+def test_bad_options_are_usage_errors_before_any_item_runs(project, option, value, message):
+    (project.path / "a-file").write_text("not a folder")
+    r = run(project, "--hil-scenarios", "scen", option, value.format(file=project.path / "a-file"))
+    assert r.ret == pytest.ExitCode.USAGE_ERROR
+    r.stderr.fnmatch_lines([f"ERROR: {message}"])
+    assert "Traceback" not in r.stdout.str() + r.stderr.str() and "passed" not in r.stdout.str()
 
 
 # --------------------------------------------------------------------------- --hil-results
