@@ -215,6 +215,7 @@ def test_bad_target_text_and_wrong_elf_are_one_line_errors(builds, monkeypatch):
         make_target("qemu:/no/such.elf")
     with pytest.raises(HilError, match="chardev"):
         make_target("qemu:?chardev=usb")
+    assert make_target("qemu?chardev=unix").chardev == "unix"  # the README's qemu[:ELF][?…] without an ELF
     with pytest.raises(HilError, match="unknown option"):
         make_target("qemu:?baud=9600")
     with pytest.raises(HilError, match="not a 32-bit little-endian ARM ELF"):

@@ -25,6 +25,9 @@ TARGETS = {  # kind → "module:class"
 def make_target(spec: str) -> Target:
     """Build a target from its ``--target`` text, e.g. ``ref`` or ``serial:/dev/ttyACM0?baud=115200``."""
     kind, _, rest = spec.partition(":")
+    if "?" in kind:  # options without an address: ``qemu?chardev=unix`` is ``qemu:?chardev=unix``
+        kind, _, options = kind.partition("?")
+        rest = f"?{options}" + (f":{rest}" if rest else "")
     try:
         module_name, class_name = TARGETS[kind].split(":")
     except KeyError:
