@@ -242,14 +242,19 @@ class _ResultsWriter:
 def hil_run():
     """Run a scenario from a test: ``hil_run(path, offset_mm=None, seed=None, target="ref")`` → ``RunReport``.
 
-    The report holds the verdicts, the metrics and ``report.outcome.trace``.
+    One run: the scenario's first offset and first seed unless given (checked like ``hil run``'s
+    ``--offset`` and ``--seed``). The report holds the verdicts, the metrics and ``report.outcome.trace``.
     """
     from hil.api import run_plan
-    from hil.runner import expand_runs
+    from hil.runner import check_offsets, check_seed, expand_runs
     from hil.scenario_loader import load_scenario
 
     def run(path, offset_mm: float | None = None, seed: int | None = None, target: str = "ref", recording=None):
         loaded = load_scenario(Path(path))
+        if offset_mm is not None:
+            check_offsets(loaded, [offset_mm], "hil_run offset_mm")
+        if seed is not None:
+            check_seed(seed, "hil_run seed")
         plan = expand_runs(loaded, target, None if offset_mm is None else [offset_mm],
                            None if seed is None else [seed])[0]
         return run_plan(plan, recording)

@@ -19,6 +19,7 @@ from device_models.frames import ActuatorFrame
 from device_models.track import Track
 from device_models.world import World
 from firmware_ref.config import FirmwareConfig
+from hil.errors import HilError
 from hil.plant import make_world
 from hil.scenario_loader import LoadedScenario
 from hil.targets import FirmwareIdentity, Target, make_target
@@ -78,6 +79,21 @@ class RunOutcome:
 
     def lap(self, phase: str) -> LapResult | None:
         return next((lap for lap in self.laps if lap.phase == phase), None)
+
+
+def check_offsets(loaded: LoadedScenario, offsets_mm, option: str) -> None:
+    """Offsets asked for beside the scenario's (a CLI option, a fixture argument) must be on the bar's rail."""
+    lo, hi = loaded.scenario.robot.rail_mm
+    bad = [off for off in offsets_mm if not lo <= off <= hi]
+    if bad:
+        listed = ", ".join(f"{off:g}" for off in bad)
+        raise HilError(f"{option}: {listed} mm {'is' if len(bad) == 1 else 'are'} outside the bar's rail "
+                       f"[{lo:g}, {hi:g}] mm")
+
+
+def check_seed(seed: int, option: str) -> None:
+    if seed < 0:
+        raise HilError(f"{option}: {seed} is negative (seeds are integers ≥ 0)")
 
 
 def expand_runs(loaded: LoadedScenario, target: str = "ref", offsets_mm=None, seeds=None) -> list[RunPlan]:

@@ -158,9 +158,11 @@ class RobotSpec(Strict):
             raise ValueError("offset list is empty")
         if "rail_mm" in info.data:  # absent when rail_mm itself is invalid
             lo, hi = info.data["rail_mm"]
-            for off in v if isinstance(v, list) else [v]:
-                if not lo <= off <= hi:
-                    raise ValueError(f"offset {off:g} mm is outside the bar's rail [{lo:g}, {hi:g}] mm")
+            bad = [off for off in (v if isinstance(v, list) else [v]) if not lo <= off <= hi]
+            if bad:
+                listed = ", ".join(f"{off:g}" for off in bad)
+                raise ValueError(f"offset{'s' if len(bad) > 1 else ''} {listed} mm "
+                                 f"{'are' if len(bad) > 1 else 'is'} outside the bar's rail [{lo:g}, {hi:g}] mm")
         return v
 
     @property

@@ -283,6 +283,15 @@ def test_hil_run_fixture_returns_verdicts_metrics_and_the_trace(project):
             assert report.record["offset_mm"] == 150.0 and report.record["seed"] == 2
             assert report.recording.is_file()
 
+        def test_offsets_off_the_rail_and_negative_seeds_are_refused(hil_run):
+            import pytest
+            from hil.errors import HilError
+            path = {str(project.path / "scen" / "pass.yaml")!r}
+            with pytest.raises(HilError, match=r"hil_run offset_mm: 500 mm is outside the bar's rail \\[40, 220\\] mm"):
+                hil_run(path, offset_mm=500)
+            with pytest.raises(HilError, match="hil_run seed: -3 is negative"):
+                hil_run(path, seed=-3)
+
         def test_defaults_are_the_first_offset_and_seed(hil_run):
             report = hil_run({str(project.path / "scen" / "fail.yaml")!r})
             assert not report.passed
@@ -291,4 +300,4 @@ def test_hil_run_fixture_returns_verdicts_metrics_and_the_trace(project):
             assert failed.value > failed.limit == 0.001
     """))
     r = run(project, "test_fixture.py")
-    r.assert_outcomes(passed=2)
+    r.assert_outcomes(passed=3)

@@ -77,7 +77,17 @@ def test_bad_point_file_exits_2(tmp_path, capsys, text, message):
 def test_unwritable_output_exits_2_before_drawing(tmp_path, capsys, option):
     scenario = Path(__file__).resolve().parents[1] / "scenarios" / "default.yaml"
     args = ["--out", str(tmp_path / "t.png")] if option == "--rerun" else []
-    assert main(["track", "show", str(scenario), *args, option, "/proc/t.out"]) == 2
+    target = "/proc/t.png" if option == "--out" else "/proc/t.rrd"
+    assert main(["track", "show", str(scenario), *args, option, target]) == 2
     out = capsys.readouterr()
-    assert out.err == f"hil: error: {option}: cannot write '/proc/t.out': No such file or directory\n"
+    assert out.err == f"hil: error: {option}: cannot write '{target}': No such file or directory\n"
     assert "wrote" not in out.out
+
+
+@pytest.mark.parametrize("name", ["t.jpgx", "t_no_suffix"])
+def test_an_image_name_matplotlib_cannot_write_exits_2(tmp_path, capsys, name):
+    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "default.yaml"
+    assert main(["track", "show", str(scenario), "--out", str(tmp_path / name)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"hil: error: --out: '{tmp_path / name}' needs an image suffix: .png or one of ")
+    assert err.count("\n") == 1 and list(tmp_path.iterdir()) == []

@@ -15,7 +15,7 @@ from hil.errors import HilError
 from hil.output_paths import check_output
 from hil.results import write_results
 from hil.plant import with_plant
-from hil.runner import RunPlan, expand_runs
+from hil.runner import RunPlan, check_offsets, check_seed, expand_runs
 from hil.scenario_loader import load_scenario
 from hil.store import check_store, save
 from hil.targets import make_target
@@ -59,12 +59,9 @@ def plans_from_args(args) -> list[RunPlan]:
         loaded = with_plant(loaded, args.plant)
     make_target(args.target).close()  # bad target text fails before any run
     offsets = [args.offset] if args.offset is not None else None
-    if args.offset is not None:
-        lo, hi = loaded.scenario.robot.rail_mm
-        if not lo <= args.offset <= hi:
-            raise HilError(f"--offset: {args.offset:g} mm is outside the bar's rail [{lo:g}, {hi:g}] mm")
-    if args.seed is not None and args.seed < 0:
-        raise HilError(f"--seed: {args.seed} is negative (seeds are integers ≥ 0)")
+    check_offsets(loaded, offsets or (), "--offset")
+    if args.seed is not None:
+        check_seed(args.seed, "--seed")
     seeds = [args.seed] if args.seed is not None else None
     check_output("--json", args.json)
     check_output("--rerun", args.rerun)

@@ -15,7 +15,7 @@ from hil.output_paths import check_output
 from hil.errors import HilError
 from hil.experiments import by_offset
 from hil.results import write_results
-from hil.runner import expand_runs
+from hil.runner import check_offsets, expand_runs
 from hil.plant import with_plant
 from hil.scenario_loader import load_scenario
 from hil.store import check_store
@@ -52,10 +52,7 @@ def _jobs(args) -> list[Job]:
         loaded = with_plant(loaded, args.plant)
     make_target(args.target).close()  # bad target text fails before any run
     offsets = parse_offsets(args.offsets) if args.offsets is not None else None
-    lo, hi = loaded.scenario.robot.rail_mm
-    for off in offsets or ():
-        if not lo <= off <= hi:
-            raise HilError(f"--offsets: {off:g} mm is outside the bar's rail [{lo:g}, {hi:g}] mm")
+    check_offsets(loaded, offsets or (), "--offsets")
     if args.seeds is not None and args.seeds < 1:
         raise HilError(f"--seeds: {args.seeds} is not a count ≥ 1")
     if args.workers is not None and args.workers < 1:

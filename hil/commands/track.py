@@ -36,6 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_show(args: argparse.Namespace) -> int:
     name, track = load_track(args.file, args.closed)
     png = args.out or DEFAULT_OUT / f"track-{_slug(name)}.png"
+    check_image_name(png)
     check_output("--out", png)
     check_output("--rerun", args.rerun)
     write_png(track, name, png)
@@ -44,6 +45,15 @@ def run_show(args: argparse.Namespace) -> int:
         write_rrd(track, name, args.rerun)
         print(f"wrote {args.rerun}")
     return 0
+
+
+def check_image_name(path: Path) -> None:
+    """The file name's suffix picks the image format; one matplotlib cannot write is an error."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if path.suffix.lower().lstrip(".") not in formats:
+        raise HilError(f"--out: '{path}' needs an image suffix: .png or one of {', '.join('.' + f for f in sorted(formats))}")
 
 
 def load_track(path: Path, closed: bool = False) -> tuple[str, Track]:
