@@ -106,6 +106,13 @@ def read_results(path: Path) -> list[dict]:
     return runs
 
 
+def _new_file_mode() -> int:
+    """The mode ``open()`` would give a new file: 0666 less the process's umask."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
 def write_results(path: Path, runs: list[dict], complete: bool) -> None:
     """Write ``{"runs": [...]}`` atomically (temp file + rename)."""
     path = Path(path)
@@ -113,6 +120,7 @@ def write_results(path: Path, runs: list[dict], complete: bool) -> None:
     doc = {"format_version": RESULTS_FORMAT_VERSION, "complete": complete, "runs": runs}
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, _new_file_mode())  # mkstemp makes it 0600; a results file is an artefact others read
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             json.dump(doc, fh, indent=2)
             fh.write("\n")

@@ -319,3 +319,13 @@ def test_record_of_a_finished_run_round_trips_through_json(tmp_path):
     assert run == json.loads(json.dumps(report.record))
     assert run["passed"] is report.passed is True
     assert all(v is None or math.isfinite(v) for v in run["metrics"].values())
+
+
+def test_results_file_has_the_mode_of_a_new_file(tmp_path):
+    """Not mkstemp's 0600: CI jobs and colleagues read these files."""
+    old = os.umask(0o022)
+    try:
+        write_results(tmp_path / "r.json", [], complete=True)
+    finally:
+        os.umask(old)
+    assert (tmp_path / "r.json").stat().st_mode & 0o777 == 0o644
