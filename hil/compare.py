@@ -114,6 +114,13 @@ class Delta:
     def delta(self) -> float | None:
         return None if self.base is None or self.cand is None else self.cand - self.base
 
+    @property
+    def changed(self) -> bool:
+        """Moved by more than rounding (1e-9 relative): what the tables list as a change."""
+        if self.base is None or self.cand is None:
+            return self.base != self.cand
+        return abs(self.cand - self.base) > 1e-9 * max(abs(self.base), abs(self.cand))
+
     def describe(self) -> str:
         return f"{self.quantity}: {fmt(self.base)} → {fmt(self.cand)} (Δ {fmt(self.delta)}, allowed {fmt(self.allowed)})"
 
@@ -265,7 +272,7 @@ def to_markdown(comp: Comparison, baseline: str, candidate: str) -> str:
               "|---|---:|---:|---|---:|---:|---:|---:|---|"]
     if regressed_deltas:
         lines += ["", "### Metric regressions", "", *header, *(_delta_row(d) for d in regressed_deltas)]
-    changed = [d for d in comp.deltas if d.delta != 0]
+    changed = [d for d in comp.deltas if d.changed]
     lines += ["", f"<details><summary>all changed metrics ({len(changed)} of {len(comp.deltas)})</summary>", "",
               *header, *(_delta_row(d) for d in changed), "", "</details>", ""]
     return "\n".join(lines)

@@ -146,3 +146,13 @@ def test_hil_baseline_bad_folder_is_a_usage_error(pytester, tmp_path):
                                      str(tmp_path / "nope"))
     assert r.ret == pytest.ExitCode.USAGE_ERROR
     assert "no such results file or store folder" in r.stderr.str()
+
+
+def test_rounding_is_not_listed_as_a_change():
+    from hil.compare import Delta
+
+    key = ("s", 125.0, 1)
+    assert not Delta(key, "velocity_profile.corner_ratio", 1.0, 1.0 - 2.22e-16, None, False).changed
+    assert not Delta(key, "x", 0.0, 0.0, None, False).changed
+    assert Delta(key, "x", 1.0, 1.001, None, False).changed
+    assert Delta(key, "lap_time_s", 13.1, None, None, True).changed

@@ -40,7 +40,7 @@ def delta_table(comp: Comparison) -> Table:
         table.add_row(*key_cells(v.key), escape(v.spec), verdict_text(v.base_passed), verdict_text(v.cand_passed),
                       "", "", "[red]REGRESSED[/]" if v.regressed else "")
     for d in comp.deltas:
-        if d.delta != 0:
+        if d.changed:
             table.add_row(*key_cells(d.key), escape(d.quantity), fmt(d.base), fmt(d.cand), fmt(d.delta),
                           fmt(d.allowed), "[red]REGRESSED[/]" if d.regressed else "")
     return table
@@ -52,7 +52,7 @@ def main(args) -> int:
     comp = compare_runs(load_runs(args.baseline), load_runs(args.candidate), tolerances,
                         (str(args.baseline), str(args.candidate)))
     console = Console(width=None if sys.stdout.isatty() else 160)
-    if any(d.delta != 0 for d in comp.deltas) or comp.verdicts:
+    if any(d.changed for d in comp.deltas) or comp.verdicts:
         console.print(delta_table(comp))
     for label, keys in (("only in the baseline", comp.missing), ("only in the candidate", comp.new),
                         ("scenario content differs", comp.scenario_changed)):
