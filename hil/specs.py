@@ -8,7 +8,7 @@ where the worst point is (arc length and time), as OpenHTF measurements read.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -194,7 +194,10 @@ def _right_angles(ev, spec) -> list[Verdict]:
         ("settling_mm", worst_settle, spec.max_settling_mm, "mm", 1e3),
     ):
         s, t = where if where else (None, None)
-        out.append(_verdict("right_angle_oscillation", measurement, scale * value, limit, unit, s, t))
+        verdict = _verdict("right_angle_oscillation", measurement, scale * value, limit, unit, s, t)
+        if not len(ev.corner_s):  # judged, but there was nothing to judge: say so
+            verdict = replace(verdict, detail="the track has no right angle")
+        out.append(verdict)
     return out
 
 

@@ -111,9 +111,8 @@ def main(args) -> int:
                 save(report, args.store, rerun=recorded_in_store and not args.no_rerun)
                 rec = report.recording
             console.print(verdict_table(report))
-            for v in report.verdicts:
-                if v.detail and not v.passed:
-                    console.print(escape(f"  {v.name}: {v.detail}"), soft_wrap=True)
+            for name, detail in dict.fromkeys((v.name, v.detail) for v in report.verdicts if v.detail):
+                console.print(escape(f"  {name}: {detail}"), soft_wrap=True)
             timing = report.record["timing"]
             console.print(f"  {timing['steps']} steps, {timing['sim_time_s']:.2f} s simulated in "
                           f"{timing['wall_time_s']:.2f} s wall" + (escape(f", recording {rec}") if rec else ""))
