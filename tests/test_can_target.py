@@ -6,6 +6,7 @@ board in a thread) and ``udp_multicast`` (across processes on loopback, the boar
 in a ``hil emulate --can`` process).
 """
 
+import json
 import os
 import subprocess
 import threading
@@ -50,16 +51,23 @@ def test_a_scenario_over_a_virtual_can_bus_is_identical_to_ref(fd, short_ref):
     assert _judged(wire) == _judged(short_ref)
 
 
-def test_realtime_mode_over_can_streams_at_the_wall_clock_and_measures_latency():
+def test_realtime_mode_over_can_streams_at_the_wall_clock_and_measures_latency(tmp_path, capsys):
+    from hil import cli
+
     channel = f"hil-test-{os.getpid()}-realtime"
+    results = tmp_path / "r.json"
     with virtual_board(channel, fd=True):
         t0 = time.monotonic()
-        wire = _run(SHORT, f"can:virtual:{channel}?fd=on&mode=realtime&timeout_ms=2000")
+        code = cli.main(["run", str(SHORT), "--target", f"can:virtual:{channel}?fd=on&mode=realtime&timeout_ms=2000",
+                         "--no-rerun", "--json", str(results)])
         wall = time.monotonic() - t0
-    stats = wire.outcome.link_summary["realtime"]
-    assert wire.outcome.completed and wall >= 0.9 * wire.outcome.laps[-1].t_end_s
-    assert stats["replies"] > 0.5 * wire.outcome.link_summary["frames"]
-    assert 0 < stats["median_ms"] < 100 and stats["max_ms"] >= stats["p99_ms"] >= stats["median_ms"]
+    out = capsys.readouterr().out
+    (run,) = json.loads(results.read_text())["runs"]
+    assert code in (0, 1) and run["completed"] and wall >= 0.9 * run["timing"]["sim_time_s"]
+    m = run["metrics"]
+    assert 0 < m["link_median_ms"] < 100 and m["link_max_ms"] >= m["link_p99_ms"] >= m["link_median_ms"]
+    assert m["link_replies"] > 0.5 * run["timing"]["steps"]
+    assert f"{m['link_missed_deadlines']} missed deadlines, latency median {m['link_median_ms']:.2f} ms" in out
 
 
 def test_a_scenario_over_udp_multicast_with_the_emulator_in_its_own_process(short_ref):

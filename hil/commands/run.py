@@ -116,6 +116,12 @@ def main(args) -> int:
             timing = report.record["timing"]
             console.print(f"  {timing['steps']} steps, {timing['sim_time_s']:.2f} s simulated in "
                           f"{timing['wall_time_s']:.2f} s wall" + (escape(f", recording {rec}") if rec else ""))
+            realtime = report.outcome.link_summary.get("realtime")
+            if realtime:
+                console.print(f"  real time: {realtime['replies']} replies to {report.outcome.link_summary['frames']} "
+                              f"frames, {realtime['missed_deadlines']} missed deadlines, latency median "
+                              f"{realtime['median_ms']:.2f} ms, p99 {realtime['p99_ms']:.2f} ms, "
+                              f"max {realtime['max_ms']:.2f} ms")
             if report.outcome.interrupted:
                 raise KeyboardInterrupt
         complete = True
