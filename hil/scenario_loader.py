@@ -228,7 +228,7 @@ def _extends_target(doc: _Document, chain: tuple[Path, ...]) -> tuple[Path, str]
         cycle = " → ".join(os.path.basename(p) for p in (*chain[chain.index(path.resolve()):], path))
         raise ScenarioError([_problem(doc.sources, ("extends",), f"cycle: {cycle}")])
     if not path.is_file():
-        raise ScenarioError([_problem(doc.sources, ("extends",), f"no such file '{target}'")])
+        raise ScenarioError([_problem(doc.sources, ("extends",), f"no such file '{path}' ({target})")])
     return path, display
 
 

@@ -139,7 +139,8 @@ def test_a_board_that_never_answers_is_an_error_not_a_hang():
         proc = subprocess.run([*HIL, "run", str(SHORT), "--target", f"serial:{rig}?timeout_ms=50", "--no-rerun"],
                               capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2
-    assert "no reply to HELLO_REQ" in proc.stderr and "Traceback" not in proc.stderr
+    assert "no reply to HELLO_REQ" in proc.stderr and "no board answered" in proc.stderr
+    assert "Traceback" not in proc.stderr
 
 
 def test_the_link_budget_refuses_a_rate_the_baud_cannot_carry():

@@ -28,7 +28,7 @@ EXPECTED = {
     "yaml_syntax": (None, 6, "", "YAML syntax error: expected ',' or '}', but got ':'"),
     "empty": (None, None, "", "empty file"),
     "cycle_a": ("cycle_b", 3, "extends", "cycle: cycle_a.yaml → cycle_b.yaml → cycle_a.yaml"),
-    "missing_extends": (None, 3, "extends", "no such file 'base/nowhere.yaml'"),
+    "missing_extends": (None, 3, "extends", f"no such file '{BAD / 'base' / 'nowhere.yaml'}' (base/nowhere.yaml)"),
     "both_sources": (None, 3, "track", "give 'segments' or 'file', not both"),
     "not_mapping": (None, 2, "", "the top level must be a mapping"),
     "unknown_segment": (None, 6, "track.segments.1", "unknown segment kind 'arcc' (typo of 'arc'?)"),

@@ -19,6 +19,7 @@ import zipfile
 from pathlib import Path
 
 from hil.errors import HilError
+from hil.output_paths import check_output
 
 SOURCE_DIR = Path(__file__).resolve().parents[2] / "fmu" / "lf_plant"
 MODEL_IDENTIFIER = "lf_plant"
@@ -50,8 +51,7 @@ def build_fmu(out: Path) -> Path:
     from fmpy.validation import validate_fmu
 
     out = Path(out)
-    if out.is_dir():
-        raise HilError(f"--out: '{out}' is a folder, expected a file name")
+    check_output("--out", out)
     if not (SOURCE_DIR / "modelDescription.xml").is_file():
         raise HilError(f"the reference FMU's sources are not in {SOURCE_DIR}: run `hil fmu build` from a checkout")
     gcc = shutil.which("gcc")

@@ -215,9 +215,11 @@ class BoardLink:
             reply = self._await(seq, packet, msg_type, finals)
             if reply is not None:
                 return reply
+        what = ("the board stopped answering" if self.hello_info is not None else
+                "no board answered (is one connected, powered and speaking this protocol at this baud rate?)")
         raise TargetError(f"{self.name}: no reply to {m.NAMES[msg_type]} at frame {self.frames} "
                           f"(t = {self.t_s:.3f} s) after {self.retries} resends, "
-                          f"{self.timeout_s * 1e3:g} ms each: the board stopped answering")
+                          f"{self.timeout_s * 1e3:g} ms each: {what}")
 
     def _await(self, seq: int, packet: bytes, msg_type: int, finals: tuple[int, ...]) -> tuple[int, bytes] | None:
         """The final reply to ``seq``, or ``None`` after a timeout (resend).
