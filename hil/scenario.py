@@ -14,6 +14,7 @@ from pydantic import (
     ConfigDict,
     Discriminator,
     Field,
+    Strict as StrictInput,
     Tag,
     ValidationInfo,
     field_validator,
@@ -26,9 +27,10 @@ SCHEMA_VERSION = 1
 class Strict(BaseModel):
     """Base of every scenario model: unknown keys are rejected."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=True)
 
 
+Number = Annotated[float, StrictInput()]  # an int or a float; not text, not a Boolean (inside lax tuples too)
 PositiveMM = Annotated[float, Field(gt=0)]
 
 
@@ -135,7 +137,7 @@ class RobotSpec(Strict):
     wheel_base_mm: PositiveMM = 150.0
     sensor_count: Annotated[int, Field(ge=3, le=32)] = 10
     sensor_pitch_mm: PositiveMM = 12.0
-    rail_mm: tuple[float, float] = Field((40.0, 220.0), description="range the bar can slide on its rail")
+    rail_mm: tuple[Number, Number] = Field((40.0, 220.0), strict=False, description="range the bar can slide on its rail")
     offset_mm: FloatOrList = Field(
         125.0, description="sensor-bar offset l ahead of the wheel axis; a list gives one run per offset"
     )
@@ -272,13 +274,13 @@ class PlantSpec(Strict):
     fmu: FmuSpec | None = Field(None, description="the plant FMU (used when kind is fmu)")
     mass_kg: PositiveMM = 0.30
     yaw_inertia_kgm2: PositiveMM = 1.2e-3
-    true_wheel_diameter_mm: tuple[float, float] | None = Field(
-        None, description="(left, right) true diameters; null = nominal"
+    true_wheel_diameter_mm: tuple[Number, Number] | None = Field(
+        None, strict=False, description="(left, right) true diameters; null = nominal"
     )
     true_wheel_base_mm: float | None = Field(None, description="true wheel base; null = nominal")
     wheel_inertia_kgm2: PositiveMM = Field(8.0e-6, description="one wheel with its tyre (60 mm, ~18 g)")
-    earth_field_ut: tuple[float, float, float] = Field(
-        (19.9, 0.0, -45.7), description="geomagnetic field in the world frame (x, y, z up), µT; default Wrocław"
+    earth_field_ut: tuple[Number, Number, Number] = Field(
+        (19.9, 0.0, -45.7), strict=False, description="geomagnetic field in the world frame (x, y, z up), µT; default Wrocław"
     )
     motor: MotorSpec = MotorSpec()
     battery: BatterySpec = BatterySpec()

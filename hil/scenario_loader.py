@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -343,7 +344,10 @@ def _message(error: dict[str, Any], loc: FieldPath) -> str:
     if kind == "missing":
         return "required item is missing" if isinstance(loc[-1], int) else "required key is missing"
     if kind in _EXPECTED:
-        return f"expected {_EXPECTED[kind]}, got {_show(value)}"
+        hint = ""
+        if kind == "float_type" and isinstance(value, str) and _YAML11_EXPONENT.fullmatch(value.strip()):
+            hint = " (YAML 1.1 reads an exponent without a dot and a sign as text: write e.g. 1.0e+3)"
+        return f"expected {_EXPECTED[kind]}, got {_show(value)}{hint}"
     if kind in _COMPARE:
         op, key = _COMPARE[kind]
         return f"must be {op} {ctx[key]:g}, got {_show(value)}"
@@ -356,6 +360,7 @@ def _message(error: dict[str, Any], loc: FieldPath) -> str:
     return error["msg"][0].lower() + error["msg"][1:]
 
 
+_YAML11_EXPONENT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")  # 1e3, 2.5E-4: numbers YAML 1.1 reads as text
 _EXPECTED = {
     "float_type": "a number", "float_parsing": "a number", "finite_number": "a finite number",
     "int_type": "an integer", "int_parsing": "an integer", "int_from_float": "an integer",

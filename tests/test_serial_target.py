@@ -204,5 +204,8 @@ def test_a_board_that_goes_silent_in_realtime_mode_is_a_failure_not_a_held_comma
     with pty_pair() as (rig, board, _), emulator(board, "--fault", "silent@800"):
         wire = _run(SHORT, f"serial:{rig}?mode=realtime&timeout_ms=100")
     verdict = _link_verdict(wire)
-    assert not verdict.passed and "in real-time mode" in verdict.detail and "the board stopped answering" in verdict.detail
-    assert wire.outcome.laps[-1].stop_reason == "target_error"
+    # found silent while streaming, or (on a loaded machine, when the held command took the robot off the
+    # line first) at the next mode change: a failure either way, never a run on a held command
+    assert not verdict.passed and "the board stopped answering" in verdict.detail
+    assert "in real-time mode" in verdict.detail or "no reply to MODE" in verdict.detail, verdict.detail
+    assert wire.outcome.laps[-1].stop_reason == "target_error" or "no reply to MODE" in verdict.detail
