@@ -29,6 +29,8 @@ from hil.trace import Trace, TraceRecorder
 LAP_END_TOLERANCE_M = 0.005
 PHASES = {"mapping": ("mapping",), "fast": ("fast",), "both": ("mapping", "fast")}
 PROGRESS_JUMP_M = 0.1  # a larger change of nearest-point arc length in one step is a crossing, not motion
+FIRMWARE_STOP_CHECK_STEPS = 50  # how often a lap looks for a firmware that stopped itself (no map, line lost)
+REST_MPS = 1e-3  # slower than this the robot is at rest
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,7 @@ class RunPlan:
 class LapResult:
     phase: str
     completed: bool
-    stop_reason: str  # "lap_done", "off_line", "time_limit", "interrupted", "target_error"
+    stop_reason: str  # "lap_done", "off_line", "time_limit", "interrupted", "target_error", "firmware:<why>"
     t_start_s: float
     t_end_s: float
     steps: int
@@ -242,5 +244,8 @@ def _drive_lap(phase: str, world: World, target: Target, recorder: TraceRecorder
         lateral = truth.bar_lateral_m
         if not -off_limit <= lateral <= off_limit:
             reason = "off_line"
+            break
+        if not n % FIRMWARE_STOP_CHECK_STEPS and -REST_MPS < truth.v < REST_MPS and target.telemetry.stop_reason:
+            reason = f"firmware:{target.telemetry.stop_reason}"  # it stopped itself and the robot is at rest
             break
     return LapResult(phase, reason == "lap_done", reason, t0, truth.t_s, n)

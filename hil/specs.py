@@ -144,12 +144,19 @@ def judge(outcome, ev: RunEvaluation | None = None) -> tuple[list[Verdict], dict
         reason = last.stop_reason if last else "not started"
         verdicts.append(Verdict("lap_completed", reason, False, 1.0, 0.0, "lap",  # unfinished laps: 1, allowed 0
                                 _stop_progress_m(outcome, last), float(last.t_end_s) if last else None,
-                                detail=f"the {PHASE_NAMES[last.phase] if last else 'run'} stopped: {reason.replace('_', ' ')}"))
+                                detail=f"the {PHASE_NAMES[last.phase] if last else 'run'} stopped: {_stop_text(reason)}"))
     metrics = ev.metrics()
     if outcome.target_error or outcome.link_summary:
         verdicts.append(_target_link(outcome))
         metrics.update({f"link_{key}": value for key, value in outcome.link_summary.get("realtime", {}).items()})
     return verdicts, metrics
+
+
+def _stop_text(reason: str) -> str:
+    kind, _, why = reason.partition(":")
+    if kind == "firmware":
+        return f"the firmware stopped the robot ({why.replace('_', ' ')})"
+    return reason.replace("_", " ")
 
 
 def _stop_progress_m(outcome, last) -> float:

@@ -1,5 +1,7 @@
 """Specs on constructed traces where the answer is known."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -76,8 +78,6 @@ def test_verdict_reads_like_a_measurement():
 def test_an_unfinished_lap_is_located_where_it_stopped():
     """thesis/velocity-profile at l = 200 mm: the mapping lap finishes, the fast lap leaves
     the line at the first arc; lap_completed points there, not at the mapping lap's end."""
-    from pathlib import Path
-
     from hil.runner import execute, expand_runs
     from hil.scenario_loader import load_scenario
     from hil.specs import judge
@@ -97,8 +97,6 @@ def test_an_unfinished_lap_is_located_where_it_stopped():
 def test_a_lap_cut_short_fails_lap_time_and_has_no_lap_time_metric():
     """default.yaml at l = 50 mm: the fast lap leaves the line at 7.7 m of 9.4 m in 13.2 s, under the
     14 s limit; a lap cut short must not pass as a fast one, nor compare as faster."""
-    from pathlib import Path
-
     from hil.runner import execute, expand_runs
     from hil.scenario_loader import load_scenario
     from hil.specs import judge
@@ -113,3 +111,20 @@ def test_a_lap_cut_short_fails_lap_time_and_has_no_lap_time_metric():
     assert metrics["lap_time_s"] is None and metrics["mapping_time_s"] == pytest.approx(outcome.laps[0].time_s)
     stop = next(v for v in verdicts if v.name == "lap_completed")
     assert (stop.value, stop.limit, stop.detail) == (1.0, 0.0, "the fast lap stopped: off line")
+
+
+def test_a_firmware_that_stops_itself_ends_the_lap_at_once(tmp_path):
+    """run.mode fast alone: the reference firmware has no map, stays put and says so; the lap ends
+    then (not at the 20 s time limit) and names the firmware's reason."""
+    from hil.runner import FIRMWARE_STOP_CHECK_STEPS, execute, expand_runs
+    from hil.scenario_loader import load_scenario
+    from hil.specs import judge
+
+    default = Path(__file__).resolve().parents[1] / "scenarios" / "default.yaml"
+    (tmp_path / "fast.yaml").write_text(f"extends: {default}\nname: fast-only\nrun: {{mode: fast}}\n")
+    outcome = execute(expand_runs(load_scenario(tmp_path / "fast.yaml"))[0])
+    (lap,) = outcome.laps
+    assert (lap.phase, lap.completed, lap.stop_reason) == ("fast", False, "firmware:no_map")
+    assert lap.steps == FIRMWARE_STOP_CHECK_STEPS
+    stop = next(v for v in judge(outcome)[0] if v.name == "lap_completed")
+    assert stop.measurement == "firmware:no_map" and stop.detail.endswith("the firmware stopped the robot (no map)")
