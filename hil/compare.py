@@ -24,6 +24,12 @@ def key_text(key: RunKey) -> str:
     return f"{key[0]} l={key[1]:g} mm seed={key[2]}"
 
 
+def keys_text(keys: list[RunKey], most: int = 8) -> str:
+    """Runs named one by one up to ``most``, then counted."""
+    shown = ", ".join(key_text(k) for k in keys[:most])
+    return shown + (f" and {len(keys) - most} more" if len(keys) > most else "")
+
+
 # --------------------------------------------------------------------------- tolerance rules
 @dataclass(frozen=True)
 class Rule:
@@ -259,7 +265,7 @@ def to_markdown(comp: Comparison, baseline: str, candidate: str) -> str:
                         ("only in the candidate", comp.new),
                         ("scenario content differs", comp.scenario_changed)):
         if keys:
-            lines.append(f"- {label}: " + ", ".join(key_text(k) for k in keys))
+            lines.append(f"- {label} ({len(keys)}): " + keys_text(keys))
     if comp.verdicts:
         lines += ["", "### Verdict changes", "", "| scenario | offset [mm] | seed | spec | baseline | candidate | value | limit |",
                   "|---|---:|---:|---|---|---|---:|---:|"]

@@ -10,7 +10,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from hil.output_paths import check_output
-from hil.compare import Comparison, compare_runs, fmt, key_text, load_tolerances, to_markdown, verdict_text
+from hil.compare import Comparison, compare_runs, fmt, keys_text, load_tolerances, to_markdown, verdict_text
 from hil.errors import HilError
 from hil.store import load_runs
 
@@ -57,7 +57,7 @@ def main(args) -> int:
     for label, keys in (("only in the baseline", comp.missing), ("only in the candidate", comp.new),
                         ("scenario content differs", comp.scenario_changed)):
         if keys:
-            console.print(escape(f"{label}: " + ", ".join(key_text(k) for k in keys)))
+            console.print(escape(f"{label} ({len(keys)}): " + keys_text(keys)))
     regs = comp.regressions
     console.print(f"[red]{len(regs)} regression(s)[/] in {len(comp.matched)} compared runs" if regs
                   else f"[green]no regression[/] in {len(comp.matched)} compared runs")
