@@ -8,12 +8,23 @@ from pathlib import Path
 from hil.errors import HilError
 
 
-def check_output(option: str, path: Path | None) -> None:
-    """Fail before any work (exit 2, one line) when an output file cannot go where it is asked to."""
+# how the files the rig writes begin: an existing file that does not is not replaced
+RESULTS_HEAD = b'{\n  "format_version"'
+RRD_HEAD = b"RRF"
+
+
+def check_output(option: str, path: Path | None, head: bytes | None = None) -> None:
+    """Fail before any work (exit 2, one line) when an output file cannot go where it is asked to.
+
+    With ``head``, an existing file is replaced only if it begins so (one the rig wrote before):
+    a mistyped ``--json /etc/passwd`` must not destroy a file of another kind.
+    """
     if path is None:
         return
     if path.is_dir():
         raise HilError(f"{option}: '{path}' is a folder, expected a file name")
+    if head is not None and path.is_file() and path.stat().st_size and not _begins_with(path, head):
+        raise HilError(f"{option}: '{path}' exists and is not a file this rig wrote; not replacing it")
     parent = path.parent
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent  # the nearest folder that exists; the missing ones are created on writing
@@ -25,3 +36,11 @@ def check_output(option: str, path: Path | None) -> None:
             pass
     except OSError as err:
         raise HilError(f"{option}: cannot write '{path}': {err.strerror or err}") from None
+
+
+def _begins_with(path: Path, head: bytes) -> bool:
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(len(head)) == head
+    except OSError:
+        return False

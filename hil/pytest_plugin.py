@@ -51,7 +51,7 @@ def pytest_configure(config) -> None:
 
 def _check_options(config) -> None:
     """Bad --hil-target, --hil-results or --hil-rerun-dir is a usage error before any item runs."""
-    from hil.output_paths import check_output
+    from hil.output_paths import RESULTS_HEAD, check_output
     from hil.targets import make_target
 
     base = Path(config.invocation_params.dir)
@@ -63,7 +63,7 @@ def _check_options(config) -> None:
                 text = str(err).removeprefix("--target: ").removeprefix(f"--target {target}: ")
                 raise HilError(f"--hil-target {target}: {text}") from None
         if config.getoption("hil_results"):
-            check_output("--hil-results", base / config.getoption("hil_results"))
+            check_output("--hil-results", base / config.getoption("hil_results"), RESULTS_HEAD)
         if config.getoption("hil_rerun_dir"):
             rerun_dir = base / config.getoption("hil_rerun_dir")
             if rerun_dir.exists() and not rerun_dir.is_dir():

@@ -259,13 +259,24 @@ def test_failing_run_is_in_the_json_with_its_failing_verdict(tmp_path):
     assert failed["value"] > failed["limit"]
 
 
-def test_json_overwrites_an_old_file_and_leaves_no_temporary_files(tmp_path):
+def test_json_overwrites_an_old_results_file_and_leaves_no_temporary_files(tmp_path):
     out = tmp_path / "r.json"
-    out.write_text("old, not json")
+    out.write_text('{\n  "format_version": 1, "complete": false, "runs": []}')  # a results file of an earlier run
     r = hil("run", SHORT, "--json", out, "--no-rerun", cwd=tmp_path)
     assert r.returncode == 0
     assert read_json(out)["complete"] is True
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
+
+
+@pytest.mark.parametrize("option", ["--json", "--rerun"])
+def test_a_file_the_rig_did_not_write_is_not_replaced(tmp_path, option):
+    """A mistyped output path (say --json /etc/passwd as root) must not destroy another file."""
+    other = tmp_path / "notes.txt"
+    other.write_text("someone's notes\n")
+    r = hil("run", SHORT, option, other, cwd=tmp_path)
+    assert r.returncode == 2 and "simulated in" not in r.stdout
+    assert r.stderr == f"hil: error: {option}: '{other}' exists and is not a file this rig wrote; not replacing it\n"
+    assert other.read_text() == "someone's notes\n"
 
 
 # --------------------------------------------------------------------------- --track

@@ -12,7 +12,7 @@ from rich.table import Table
 
 from hil.api import RunInterrupted, RunReport, record_run, run_plan, with_track
 from hil.errors import HilError
-from hil.output_paths import check_output
+from hil.output_paths import RESULTS_HEAD, RRD_HEAD, check_output
 from hil.results import write_results
 from hil.plant import with_plant
 from hil.runner import RunPlan, check_offsets, check_seed, expand_runs
@@ -63,8 +63,8 @@ def plans_from_args(args) -> list[RunPlan]:
     if args.seed is not None:
         check_seed(args.seed, "--seed")
     seeds = [args.seed] if args.seed is not None else None
-    check_output("--json", args.json)
-    check_output("--rerun", args.rerun)
+    check_output("--json", args.json, RESULTS_HEAD)
+    check_output("--rerun", args.rerun, RRD_HEAD)
     check_store(args.store)
     return expand_runs(loaded, args.target, offsets, seeds)
 

@@ -11,7 +11,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from hil.output_paths import check_output
+from hil.output_paths import RESULTS_HEAD, check_output
 from hil.errors import HilError
 from hil.experiments import by_offset
 from hil.results import write_results
@@ -58,7 +58,7 @@ def _jobs(args) -> list[Job]:
     if args.workers is not None and args.workers < 1:
         raise HilError(f"--workers: {args.workers} is not a count ≥ 1")
     check_store(args.store)
-    check_output("--json", args.json)
+    check_output("--json", args.json, RESULTS_HEAD)
     if args.scheduler:
         connect(args.scheduler).close()  # an unreachable scheduler fails before any run
     seeds = list(range(1, args.seeds + 1)) if args.seeds is not None else None

@@ -12,7 +12,7 @@ import numpy as np
 from device_models.track import Track, build_track
 from device_models.track_io import read_points
 from hil.errors import HilError
-from hil.output_paths import check_output
+from hil.output_paths import RRD_HEAD, check_output
 from hil.scenario import TrackSpec
 from hil.scenario_loader import load_scenario
 
@@ -38,7 +38,7 @@ def run_show(args: argparse.Namespace) -> int:
     png = args.out or DEFAULT_OUT / f"track-{_slug(name)}.png"
     check_image_name(png)
     check_output("--out", png)
-    check_output("--rerun", args.rerun)
+    check_output("--rerun", args.rerun, RRD_HEAD)
     write_png(track, name, png)
     print(f"wrote {png}")
     if args.rerun:
