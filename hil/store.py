@@ -27,7 +27,9 @@ _SAFE = re.compile(r"[^A-Za-z0-9_.+-]+")
 
 
 def _safe(text: str) -> str:
-    return _SAFE.sub("_", str(text)) or "_"
+    """One folder name from any text (a board's HELLO supplies some): no separators, never "." or ".."."""
+    part = _SAFE.sub("_", str(text)) or "_"
+    return "_" + part if set(part) == {"."} else part
 
 
 def check_store(path: Path | None) -> None:

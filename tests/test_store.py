@@ -69,6 +69,10 @@ def test_entry_names_are_safe_path_parts():
     record = {"firmware": {"name": "my fw/x", "version": "1.0 beta", "build_id": "a:b"}, "scenario": "s t",
               "scenario_hash": "abc", "offset_mm": 62.5, "seed": 3}
     assert entry_stem(record) == Path("my_fw_x/1.0_beta/a_b/s_t-abc/l62.5-s3")
+    # an identity of dots (a board's HELLO names it) must not climb out of the store
+    dots = dict(record, firmware={"name": "..", "version": ".", "build_id": "../.."})
+    assert entry_stem(dots) == Path("_../_./.._../s_t-abc/l62.5-s3")
+    assert ".." not in entry_stem(dots).parts and "." not in entry_stem(dots).parts
 
 
 @pytest.mark.parametrize("make", ["file", "empty"])
