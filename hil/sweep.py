@@ -6,9 +6,10 @@ paths) are the same on one process, several, or any Dask cluster.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import signal
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,29 +40,56 @@ def run_job(job: Job) -> dict:
     return report.record
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a batch: ``records`` holds the runs that finished, in plan order."""
+
+    def __init__(self, records: list[dict]) -> None:
+        super().__init__(f"{len(records)} runs finished")
+        self.records = records
+
+
 def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None = None,
              on_done: Callable[[dict], None] | None = None) -> list[dict]:
     """Records of ``jobs`` in order: on a Dask ``scheduler`` address, else on up to ``workers`` processes.
 
     ``on_done(record)`` is called as each run finishes (in completion order), e.g. a progress bar.
+    Ctrl-C stops the batch at once (the workers are ended) and raises :class:`SweepInterrupted`.
     """
     on_done = on_done or (lambda record: None)
     if scheduler:
         return _on_dask(jobs, scheduler, on_done)
     workers = workers or min(len(jobs), os.cpu_count() or 1)
-    if workers <= 1 or len(jobs) <= 1:
-        records = []
-        for job in jobs:
-            records.append(run_job(job))
-            on_done(records[-1])
-        return records
     records: list[dict | None] = [None] * len(jobs)
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
-        for future in as_completed(futures):
-            records[futures[future]] = future.result()
-            on_done(records[futures[future]])
+    if workers <= 1 or len(jobs) <= 1:
+        try:
+            for i, job in enumerate(jobs):
+                records[i] = run_job(job)
+                on_done(records[i])
+        except KeyboardInterrupt:
+            raise SweepInterrupted([r for r in records if r is not None]) from None
+        return records
+    pool = multiprocessing.Pool(workers, initializer=_ignore_sigint)  # Ctrl-C is the parent's to handle
+    try:
+        for i, record in pool.imap_unordered(_indexed_job, enumerate(jobs)):
+            records[i] = record
+            on_done(record)
+    except BaseException as err:
+        pool.terminate()  # the runs in flight are abandoned, the queued ones never start
+        pool.join()
+        if isinstance(err, KeyboardInterrupt):
+            raise SweepInterrupted([r for r in records if r is not None]) from None
+        raise
+    pool.close()
+    pool.join()
     return records
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _indexed_job(item: tuple[int, Job]) -> tuple[int, dict]:
+    return item[0], run_job(item[1])
 
 
 def connect(scheduler: str):
@@ -85,9 +113,13 @@ def _on_dask(jobs: list[Job], scheduler: str, on_done) -> list[dict]:
         futures = client.map(run_job, jobs, pure=False)
         index = {future.key: i for i, future in enumerate(futures)}
         records: list[dict | None] = [None] * len(jobs)
-        for future in dask_completed(futures, loop=client.loop):
-            records[index[future.key]] = future.result()
-            on_done(records[index[future.key]])
+        try:
+            for future in dask_completed(futures, loop=client.loop):
+                records[index[future.key]] = future.result()
+                on_done(records[index[future.key]])
+        except KeyboardInterrupt:
+            client.cancel(futures)
+            raise SweepInterrupted([r for r in records if r is not None]) from None
         return records
     finally:
         client.close()

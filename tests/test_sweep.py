@@ -89,3 +89,39 @@ def test_unreachable_scheduler_is_one_line_exit_2_within_seconds(tmp_path, capsy
     assert time.monotonic() - t0 < 15
     err = capsys.readouterr().err
     assert "--scheduler: cannot reach 'tcp://127.0.0.1:9'" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_ctrl_c_stops_a_sweep_at_once_and_keeps_the_finished_runs(tmp_path, workers):
+    """SIGINT to the process group (a terminal's Ctrl-C) mid-sweep: exit 130 within seconds, the runs
+    that finished in the results file marked incomplete, no worker left behind."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "r.json"
+    p = subprocess.Popen([sys.executable, "-m", "hil.cli", "sweep", str(SHORT), "--offsets", "50:200:25",
+                          "--seeds", "20", "--workers", workers, "--store", str(tmp_path / "s"), "--json", str(out),
+                          "--no-rerun"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not any((tmp_path / "s").rglob("*.json")) and time.monotonic() < deadline:
+            time.sleep(0.1)  # until a first run is stored
+        assert p.poll() is None, "the sweep ended before it could be interrupted"
+        os.killpg(p.pid, signal.SIGINT)
+        t0 = time.monotonic()
+        _, stderr = p.communicate(timeout=30)
+        stopped_in = time.monotonic() - t0
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert p.returncode == 130 and "Traceback" not in stderr and "interrupted" in stderr
+    assert stopped_in < 10
+    doc = json.loads(out.read_text())
+    assert doc["complete"] is False and 1 <= len(doc["runs"]) < 140
+    time.sleep(0.5)
+    with pytest.raises(ProcessLookupError):
+        os.killpg(p.pid, 0)  # the whole group is gone: no worker outlived the sweep

@@ -19,7 +19,7 @@ from hil.runner import check_offsets, expand_runs
 from hil.plant import with_plant
 from hil.scenario_loader import load_scenario
 from hil.store import check_store
-from hil.sweep import Job, connect, parse_offsets, run_jobs
+from hil.sweep import Job, SweepInterrupted, connect, parse_offsets, run_jobs
 from hil.targets import make_target
 
 DEFAULT_STORE = Path("out/store")
@@ -92,11 +92,19 @@ def main(args) -> int:
     with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=Console(stderr=True), transient=not sys.stderr.isatty()) as progress:
         task = progress.add_task("sweep", total=len(jobs))
-        records = run_jobs(jobs, args.workers, args.scheduler, lambda record: progress.advance(task))
+        try:
+            records = run_jobs(jobs, args.workers, args.scheduler, lambda record: progress.advance(task))
+        except SweepInterrupted as stop:
+            records, complete = stop.records, False
+        else:
+            complete = True
     wall = time.perf_counter() - wall0
-    console.print(summary_table(records))
+    if records:
+        console.print(summary_table(records))
     if args.json is not None:
-        write_results(args.json, records, complete=True)
-    console.print(f"{len(records)} runs in {wall:.1f} s wall; store: {args.store}"
-                  + (f"; results: {args.json}" if args.json else ""))
+        write_results(args.json, records, complete=complete)  # after Ctrl-C: the finished runs, marked incomplete
+    console.print(f"{len(records)}{'' if complete else f' of {len(jobs)}'} runs in {wall:.1f} s wall; "
+                  f"store: {args.store}" + (f"; results: {args.json}" if args.json else ""))
+    if not complete:
+        raise KeyboardInterrupt
     return 0 if all(r["passed"] for r in records) else 1
