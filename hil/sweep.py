@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import re
 import signal
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -92,8 +93,13 @@ def _indexed_job(item: tuple[int, Job]) -> tuple[int, dict]:
     return item[0], run_job(item[1])
 
 
+SCHEDULER_ADDRESS = re.compile(r"((tcp|tls)://)?[^\s:/]+:\d{1,5}")  # a Dask scheduler: [tcp://]HOST:PORT
+
+
 def connect(scheduler: str):
     """A Dask client of the scheduler at ``scheduler``; one-line ``HilError`` when it cannot be reached."""
+    if not SCHEDULER_ADDRESS.fullmatch(scheduler):
+        raise HilError(f"--scheduler: '{scheduler}' is not a scheduler address (tcp://HOST:PORT or tls://HOST:PORT)")
     try:
         from distributed import Client
     except ImportError:

@@ -125,3 +125,16 @@ def test_ctrl_c_stops_a_sweep_at_once_and_keeps_the_finished_runs(tmp_path, work
     time.sleep(0.5)
     with pytest.raises(ProcessLookupError):
         os.killpg(p.pid, 0)  # the whole group is gone: no worker outlived the sweep
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--scheduler", "bogus"), "--scheduler: 'bogus' is not a scheduler address"),
+    (("--scheduler", "http://127.0.0.1:8786"), "--scheduler: 'http://127.0.0.1:8786' is not a scheduler address"),
+    (("--scheduler", ""), "--scheduler: '' is not a scheduler address"),
+    (("--scheduler", "tcp://127.0.0.1:9", "--workers", "2"), "--workers and --scheduler: give one"),
+])
+def test_bad_scheduler_options_are_one_line_at_once(tmp_path, capsys, args, message):
+    t0 = time.monotonic()
+    assert hil("sweep", SHORT, "--offsets", "100", "--store", tmp_path / "s", *args) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and time.monotonic() - t0 < 2

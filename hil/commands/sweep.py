@@ -57,9 +57,11 @@ def _jobs(args) -> list[Job]:
         raise HilError(f"--seeds: {args.seeds} is not a count ≥ 1")
     if args.workers is not None and args.workers < 1:
         raise HilError(f"--workers: {args.workers} is not a count ≥ 1")
+    if args.scheduler is not None and args.workers is not None:
+        raise HilError("--workers and --scheduler: give one (the cluster decides its own workers)")
     check_store(args.store)
     check_output("--json", args.json, RESULTS_HEAD)
-    if args.scheduler:
+    if args.scheduler is not None:
         connect(args.scheduler).close()  # an unreachable scheduler fails before any run
     seeds = list(range(1, args.seeds + 1)) if args.seeds is not None else None
     plans = expand_runs(loaded, args.target, offsets, seeds)
