@@ -11,6 +11,7 @@ from hil.errors import HilError
 # how the files the rig writes begin: an existing file that does not is not replaced
 RESULTS_HEAD = b'{\n  "format_version"'
 RRD_HEAD = b"RRF"
+FMU_HEAD = b"PK\x03\x04"  # an FMU is a zip
 
 
 def check_output(option: str, path: Path | None, head: bytes | None = None) -> None:

@@ -259,3 +259,15 @@ def test_plant_option_switches_both_ways(reference_fmu, tmp_path):
     assert on.scenario.plant.kind == "fmu" and on.scenario.plant.fmu == loaded.scenario.plant.fmu
     assert with_plant(on, "python").scenario.plant.kind == "python"
     assert_same_results(run(SHORT), run(path, "fmu"))
+
+
+@pytest.mark.parametrize("name, message", [("notes.txt", "is not an .fmu file name"),
+                                           ("notes.fmu", "exists and is not a file this rig wrote")])
+def test_hil_fmu_build_does_not_replace_another_file(tmp_path, name, message):
+    other = tmp_path / name
+    other.write_text("someone's notes\n")
+    done = subprocess.run([sys.executable, "-m", "hil.cli", "fmu", "build", "--out", str(other)],
+                          capture_output=True, text=True, timeout=60, cwd=tmp_path,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert done.returncode == 2 and message in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert other.read_text() == "someone's notes\n"

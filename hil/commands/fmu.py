@@ -19,7 +19,7 @@ import zipfile
 from pathlib import Path
 
 from hil.errors import HilError
-from hil.output_paths import check_output
+from hil.output_paths import FMU_HEAD, check_output
 
 SOURCE_DIR = Path(__file__).resolve().parents[2] / "fmu" / "lf_plant"
 MODEL_IDENTIFIER = "lf_plant"
@@ -51,7 +51,9 @@ def build_fmu(out: Path) -> Path:
     from fmpy.validation import validate_fmu
 
     out = Path(out)
-    check_output("--out", out)
+    if out.suffix != ".fmu":
+        raise HilError(f"--out: '{out}' is not an .fmu file name")
+    check_output("--out", out, FMU_HEAD)
     if not (SOURCE_DIR / "modelDescription.xml").is_file():
         raise HilError(f"the reference FMU's sources are not in {SOURCE_DIR}: run `hil fmu build` from a checkout")
     gcc = shutil.which("gcc")
