@@ -70,12 +70,24 @@ def cli_error(path: Path, *args: str) -> str:
     return lines[0]
 
 
-def check(path: Path, *patterns: str, plant: str | None = None) -> None:
-    """The same error from the API and from ``hil run``, matching every pattern."""
+def validate_output(path: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "hil.cli", "validate", str(path)], capture_output=True, text=True,
+                          timeout=120, cwd=path.parent, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+
+
+def check(path: Path, *patterns: str, plant: str | None = None, at_validate: bool = True) -> None:
+    """The same error from the API and from ``hil run``, matching every pattern, and from ``hil validate``
+    unless it shows only once the FMU steps (``at_validate=False``)."""
     message = api_error(path, plant)
     for pattern in patterns:
         assert re.search(pattern, message), message
     assert cli_error(path, *(["--plant", plant] if plant else [])) == f"hil: error: {message}"
+    if plant is None:
+        done = validate_output(path)
+        if at_validate:
+            assert (done.returncode, done.stderr) == (2, f"{message}\n")
+        else:
+            assert done.returncode == 0, done.stderr
 
 
 def test_missing_fmu(tmp_path):
@@ -134,7 +146,7 @@ def test_step_fails(reference_fmu, tmp_path):
     """Duties scaled to ±100 where the FMU takes ±1: it refuses the first driven step."""
     path = scenario(tmp_path, reference_fmu, "    duty_full_scale: 100.0\n")
     check(path, r"fmi2DoStep failed at step \d+ \(t = \d+\.\d{3} s\): duty_left = [\d.]+, duty_right = [\d.]+: "
-                r"a duty must lie in \[-1, 1\]")
+                r"a duty must lie in \[-1, 1\]", at_validate=False)
 
 
 def test_step_failure_through_the_plant_option(reference_fmu, tmp_path):

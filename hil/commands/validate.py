@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from hil.errors import HilError
 from hil.scenario_loader import LoadedScenario, ScenarioError, check_file
 
 SUFFIXES = (".yaml", ".yml")
@@ -26,12 +27,29 @@ def run(args: argparse.Namespace) -> int:
             print(f"{name}: no *.yaml files in this folder", file=sys.stderr)
     for path in expand(args.paths):
         try:
-            print(f"ok  {path}  ({summary(check_file(path))})")
+            loaded = check_file(path)
+            check_plant(loaded)
+            print(f"ok  {path}  ({summary(loaded)})")
         except ScenarioError as err:
             ok = False
             for problem in err.problems:
                 print(problem, file=sys.stderr)
+        except HilError as err:  # the plant FMU: missing, of the wrong kind, lacking a mapped variable, ...
+            ok = False
+            print(err, file=sys.stderr)
     return 0 if ok else 2
+
+
+def check_plant(loaded: LoadedScenario | None) -> None:
+    """A scenario on a plant FMU: load it and map its variables as a run would (no step is taken)."""
+    if loaded is None or loaded.scenario.plant.kind != "fmu":
+        return
+    import numpy as np
+
+    from hil.plant import make_world
+
+    offset = loaded.scenario.robot.offsets_mm[0]
+    make_world(loaded, loaded.track, offset, np.random.default_rng(0))
 
 
 def expand(paths: list[str]) -> list[Path]:
