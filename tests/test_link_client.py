@@ -63,10 +63,11 @@ def test_damaged_replies_with_valid_crcs_are_target_errors():
 
 def test_a_burst_of_noise_costs_one_resend_not_every_retry():
     noise = [b"\x07\x07\x00", b"\x09\x00", b"\x05\x05\x05\x00", b"\x03\x00", b"\x11\x00"]
-    transport = Scripted(noise + [hello()])
+    transport = Scripted([hello(1)], noise + [hello(2)])
     link = BoardLink(transport, timeout_s=0.05, retries=1)
+    link.hello()  # first contact (its losses would be a board booting, test above)
     assert link.hello().name == "b"
-    assert len(transport.writes) == 2 and [e.kind for e in link.events] == ["corrupt"]
+    assert len(transport.writes) == 3 and [e.kind for e in link.events] == ["corrupt"]
 
 
 def test_the_emulator_answers_a_malformed_request_with_error_and_keeps_serving():
@@ -94,3 +95,12 @@ def test_the_emulator_answers_a_malformed_request_with_error_and_keeps_serving()
     server.serve(lambda: next(calls) >= len(requests))
     replies = Deframer().feed(b"".join(sent))
     assert [(kind, seq) for kind, seq, _ in replies] == [(m.ERROR, 1), (m.ERROR, 2), (m.ERROR, 3), (m.HELLO, 4)]
+
+
+def test_resends_before_the_first_hello_are_not_link_faults():
+    """A board still booting loses the first HELLO_REQs: counted apart, not as faults; later ones are faults."""
+    link = BoardLink(Scripted([], [], [hello(1)], [], [hello(2)]), timeout_s=0.01)
+    assert link.hello().name == "b"
+    assert (link.handshake_resends, link.event_count, link.events) == (2, 0, [])
+    link.hello()  # the board has answered before: a lost reply now is the link's fault
+    assert link.handshake_resends == 2 and link.event_count == 1 and link.events[0].kind == "timeout"

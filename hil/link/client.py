@@ -65,6 +65,7 @@ class BoardLink:
         self.event_count = 0
         self.logs: list[str] = []
         self.hello_info: m.Hello | None = None
+        self.handshake_resends = 0
         self.frames = 0
         self.t_s = 0.0
         self._deframer = Deframer()
@@ -78,8 +79,16 @@ class BoardLink:
 
     # ------------------------------------------------------------------ handshake
     def hello(self) -> m.Hello:
+        """The first contact. Resends before the board has ever answered are a board still booting
+        (or a port still settling), not a link fault: they are counted apart, in ``handshake_resends``."""
+        first_contact = self.hello_info is None
+        events, count = len(self.events), self.event_count
         _, payload = self._request(m.HELLO_REQ, b"", (m.HELLO,))
         self.hello_info = self._check_hello(self._decode("HELLO", m.decode_hello, payload))
+        if first_contact:
+            self.handshake_resends += self.event_count - count
+            del self.events[events:]
+            self.event_count = count
         return self.hello_info
 
     def configure(self, values: dict[str, float]) -> m.Hello:

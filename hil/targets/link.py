@@ -133,7 +133,7 @@ class LinkTarget(Target):
         if not self.link:
             return {}
         summary = {"port": self.link.name, "frames": self.link.frames, "faults": self.link.event_count,
-                   "logs": self.link.logs[-20:]}
+                   "handshake_resends": self.link.handshake_resends, "logs": self.link.logs[-20:]}
         if self.link.realtime is not None:
             summary["realtime"] = self.link.realtime.summary()
         return summary
