@@ -201,7 +201,11 @@ def offset_table(s: Series) -> list[str]:
              "|---:|---:|---:|" + "---:|" * len(TABLE_METRICS)]
     for off in s.offsets:
         runs = s.at(off)
-        cells = [_cell(_stat(s.runs, metric, off)) for metric, _ in TABLE_METRICS]
+        cells = []
+        for metric, _ in TABLE_METRICS:
+            have = sum(r["metrics"].get(metric) is not None for r in runs)  # an unfinished lap has no time
+            of = f" ({have} of {len(runs)})" if 0 < have < len(runs) else ""
+            cells.append(_cell(_stat(s.runs, metric, off)) + of)
         lines.append(f"| {off:g} | {len(runs)} | {sum(r['passed'] for r in runs)} | " + " | ".join(cells) + " |")
     return lines
 

@@ -138,3 +138,19 @@ def test_bad_scheduler_options_are_one_line_at_once(tmp_path, capsys, args, mess
     assert hil("sweep", SHORT, "--offsets", "100", "--store", tmp_path / "s", *args) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and time.monotonic() - t0 < 2
+
+
+def test_the_summary_says_how_many_runs_a_mean_is_over():
+    """A lap that did not finish has no lap time: the mean of the others says it is 1 of 2."""
+    from rich.console import Console
+
+    from hil.commands.sweep import summary_table
+
+    def record(seed, lap_time):
+        return {"offset_mm": 125.0, "seed": seed, "passed": lap_time is not None,
+                "metrics": {"mapping_error_mean_mm": 10.0 + seed, "shape_error_mean_mm": 2.0, "lap_time_s": lap_time}}
+
+    console = Console(width=200, record=True)
+    console.print(summary_table([record(1, None), record(2, 26.77)]))
+    row = next(line for line in console.export_text().splitlines() if "125" in line)
+    assert "26.8 ± 0 (1 of 2)" in row and "11.5 ± 0.5 " in row and "1/2" in row

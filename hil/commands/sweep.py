@@ -77,7 +77,10 @@ def summary_table(records: list[dict]) -> Table:
         table.add_column(escape(label), justify="right")
         stats = {float(o): (m, e) for o, m, e in zip(*by_offset(records, metric))}
         for off, row in cells.items():
-            row.append(f"{stats[off][0]:.3g} ± {stats[off][1]:.2g}" if off in stats else "—")
+            runs = [r for r in records if r["offset_mm"] == off]
+            have = sum(r["metrics"].get(metric) is not None for r in runs)  # a lap that did not finish has no time
+            of = f" ({have} of {len(runs)})" if have < len(runs) else ""
+            row.append(f"{stats[off][0]:.3g} ± {stats[off][1]:.2g}{of}" if off in stats else "—")
     table.add_column("passed", justify="right")
     for off in sorted(cells):
         runs = [r for r in records if r["offset_mm"] == off]
