@@ -1,7 +1,8 @@
 """The ``hil`` command line: every module in ``hil.commands`` is one subcommand.
 
 Each command module defines ``register(subparsers)`` (adds its parser and sets
-``func``). Exit codes: 0 success / all specs pass, 1 a spec failed, 2 bad input.
+``func``). Exit codes: 0 success / all specs pass, 1 a spec failed, 2 bad input, 130 interrupted
+(Ctrl-C or SIGTERM: results so far are written, marked incomplete).
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import signal
 import sys
 
 from hil import commands
@@ -30,7 +32,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame) -> None:
+    """SIGTERM (a CI job's timeout, ``kill``) stops a command as Ctrl-C does, through every cleanup path."""
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return _main(argv)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: list[str] | None) -> int:
     try:  # Ctrl-C while the command modules import (the first second) is an interruption too
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -86,7 +86,9 @@ def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None 
 
 
 def _ignore_sigint() -> None:
+    """In a pool worker: Ctrl-C is the parent's to handle, and SIGTERM (``Pool.terminate``) ends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _indexed_job(item: tuple[int, Job]) -> tuple[int, dict]:

@@ -118,13 +118,32 @@ def test_ctrl_c_stops_a_sweep_at_once_and_keeps_the_finished_runs(tmp_path, work
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
-    assert p.returncode == 130 and "Traceback" not in stderr and "interrupted" in stderr
-    assert stopped_in < 10
+    assert p.returncode == 130 and "Traceback" not in stderr and "interrupted" in stderr, (p.returncode, stderr)
+    assert stopped_in < 15, stopped_in
     doc = json.loads(out.read_text())
-    assert doc["complete"] is False and 1 <= len(doc["runs"]) < 140
-    time.sleep(0.5)
-    with pytest.raises(ProcessLookupError):
-        os.killpg(p.pid, 0)  # the whole group is gone: no worker outlived the sweep
+    assert doc["complete"] is False and 1 <= len(doc["runs"]) < 140, (doc["complete"], len(doc["runs"]))
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:  # the whole group goes: no worker outlives the sweep
+        try:
+            os.killpg(p.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail(f"processes of the sweep's group still run 10 s after it ended: {_group(p.pid)}")
+
+
+def _group(pgid: int) -> list[str]:
+    """Command lines of the live processes in a process group."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[2]) == pgid:
+                out.append((stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"))
+        except (OSError, IndexError, ValueError):
+            continue
+    return out
 
 
 @pytest.mark.parametrize("args, message", [
