@@ -53,16 +53,18 @@ def write_recording(outcome, evaluation, verdicts, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     part = path.with_name(path.name + ".part")
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id(outcome.plan))
-    try:
+    try:  # Ctrl-C anywhere in here, the final flush and rename included, leaves no .part behind
         rec.save(part, default_blueprint=blueprint())
         _log_run(rec, outcome, evaluation, verdicts)
         rec.flush()
-    except BaseException:
         rec.disconnect()
-        part.unlink(missing_ok=True)
+        os.replace(part, path)
+    except BaseException:
+        try:
+            rec.disconnect()
+        finally:
+            part.unlink(missing_ok=True)
         raise
-    rec.disconnect()
-    os.replace(part, path)
     return path
 
 

@@ -107,10 +107,11 @@ def test_ctrl_c_stops_a_sweep_at_once_and_keeps_the_finished_runs(tmp_path, work
                          start_new_session=True)
     try:
         deadline = time.monotonic() + 60
-        while not any((tmp_path / "s").rglob("*.json")) and time.monotonic() < deadline:
-            time.sleep(0.1)  # until a first run is stored
+        while len(list((tmp_path / "s").rglob("*.json"))) < 6 and time.monotonic() < deadline:
+            time.sleep(0.05)  # until a few runs are stored
         assert p.poll() is None, "the sweep ended before it could be interrupted"
         os.killpg(p.pid, signal.SIGINT)
+        stored = len(list((tmp_path / "s").rglob("*.json")))
         t0 = time.monotonic()
         _, stderr = p.communicate(timeout=30)
         stopped_in = time.monotonic() - t0
@@ -121,7 +122,10 @@ def test_ctrl_c_stops_a_sweep_at_once_and_keeps_the_finished_runs(tmp_path, work
     assert p.returncode == 130 and "Traceback" not in stderr and "interrupted" in stderr, (p.returncode, stderr)
     assert stopped_in < 15, stopped_in
     doc = json.loads(out.read_text())
-    assert doc["complete"] is False and 1 <= len(doc["runs"]) < 140, (doc["complete"], len(doc["runs"]))
+    # every run whose record reached the rig; a worker's last run may be stored but not yet reported
+    assert doc["complete"] is False and stored - int(workers) <= len(doc["runs"]) < 140, (stored, len(doc["runs"]))
+    assert {(r["offset_mm"], r["seed"]) for r in doc["runs"]} <= {(r["offset_mm"], r["seed"])
+                                                                  for r in load_runs(tmp_path / "s")}
     deadline = time.monotonic() + 10
     while time.monotonic() < deadline:  # the whole group goes: no worker outlives the sweep
         try:
