@@ -54,6 +54,8 @@ def with_plant(loaded: LoadedScenario, choice: str) -> LoadedScenario:
     if kind == "python" and not path:
         update = {"kind": "python"}
     elif kind == "fmu" and path:
+        if Path(path).is_dir():
+            raise HilError(f"--plant: '{path}' is a folder, not an FMU file (an FMU is one zip file)")
         if not Path(path).is_file():
             raise HilError(f"--plant: no such file '{path}'")
         fmu = (plant.fmu or FmuSpec(path=path)).model_copy(update={"path": str(Path(path).resolve())})
