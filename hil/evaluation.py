@@ -70,6 +70,11 @@ class RunEvaluation:
         }
 
 
+def timed_lap(outcome):
+    """The lap whose time is the run's lap time: the fast lap, else the mapping lap (or None)."""
+    return outcome.lap("fast") or outcome.lap("mapping")
+
+
 def evaluate(outcome) -> RunEvaluation:
     trace, track = outcome.trace, outcome.track
     scenario = outcome.plan.loaded.scenario
@@ -90,8 +95,8 @@ def evaluate(outcome) -> RunEvaluation:
     bar_half = ((robot.sensor_count - 1) * robot.sensor_pitch_mm / 2.0 + scenario.track.line_width_mm / 2.0) / 1e3
 
     fast, mapping = outcome.lap("fast"), outcome.lap("mapping")
-    timed = fast or mapping  # the lap whose time counts: an unfinished one has none
-    lap_time = timed.time_s if timed and timed.completed else None
+    timed = timed_lap(outcome)
+    lap_time = timed.time_s if timed and timed.completed else None  # an unfinished lap has no time
 
     map_xy = map_s = map_t = err = shape = None
     length_err = None

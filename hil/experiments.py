@@ -34,6 +34,12 @@ def by_offset(records: list[dict], metric: str) -> tuple[np.ndarray, np.ndarray,
     return offsets, means, sem
 
 
+def over_how_many(runs: list[dict], metric: str) -> str:
+    """A note like ``(1 of 2)`` when some runs lack ``metric`` (a lap that did not finish has no time)."""
+    have = sum(r["metrics"].get(metric) is not None for r in runs)
+    return f" ({have} of {len(runs)})" if 0 < have < len(runs) else ""
+
+
 def summary_plot(sweep: list[dict], profile: list[dict], path: Path) -> Path:
     """Mapping and shape error vs offset with error bars (Fig. 5.6/5.8) and corner speed vs offset."""
     import matplotlib

@@ -31,12 +31,19 @@ def check_output(option: str, path: Path | None, head: bytes | None = None) -> N
         parent = parent.parent  # the nearest folder that exists; the missing ones are created on writing
     if not parent.is_dir():
         raise HilError(f"{option}: cannot write '{path}': '{parent}' is not a folder")
-    try:  # a file made and removed where the output goes: permissions, read-only or pseudo file systems
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=path.parent):
+    check_folder(option, path.parent, f"cannot write '{path}'")
+
+
+def check_folder(option: str, folder: Path, what: str | None = None) -> None:
+    """Make ``folder`` if missing and a file in it and away again: permissions, read-only or pseudo
+    file systems fail here, in one line, instead of after the work."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
             pass
     except OSError as err:
-        raise HilError(f"{option}: cannot write '{path}': {err.strerror or err}") from None
+        what = what or f"cannot write into '{folder}'"
+        raise HilError(f"{option}: {what}: {err.strerror or err}") from None
 
 
 def _begins_with(path: Path, head: bytes) -> bool:

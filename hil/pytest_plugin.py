@@ -11,7 +11,6 @@ rules from ``--hil-tolerances``). The ``hil_run`` fixture runs a scenario from a
 from __future__ import annotations
 
 import json
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -51,7 +50,7 @@ def pytest_configure(config) -> None:
 
 def _check_options(config) -> None:
     """Bad --hil-target, --hil-results or --hil-rerun-dir is a usage error before any item runs."""
-    from hil.output_paths import RESULTS_HEAD, check_output
+    from hil.output_paths import RESULTS_HEAD, check_folder, check_output
     from hil.targets import make_target
 
     base = Path(config.invocation_params.dir)
@@ -68,12 +67,7 @@ def _check_options(config) -> None:
             rerun_dir = base / config.getoption("hil_rerun_dir")
             if rerun_dir.exists() and not rerun_dir.is_dir():
                 raise HilError(f"--hil-rerun-dir: '{rerun_dir}' is not a folder")
-            try:
-                rerun_dir.mkdir(parents=True, exist_ok=True)
-                with tempfile.TemporaryFile(dir=rerun_dir):
-                    pass
-            except OSError as err:
-                raise HilError(f"--hil-rerun-dir: cannot write into '{rerun_dir}': {err.strerror or err}") from None
+            check_folder("--hil-rerun-dir", rerun_dir)
     except HilError as err:
         raise pytest.UsageError(str(err)) from None
 

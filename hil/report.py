@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hil.experiments import by_offset
+from hil.experiments import by_offset, over_how_many
 from hil.store import load_trace
 
 CURVE_POINTS = 400
@@ -201,11 +201,7 @@ def offset_table(s: Series) -> list[str]:
              "|---:|---:|---:|" + "---:|" * len(TABLE_METRICS)]
     for off in s.offsets:
         runs = s.at(off)
-        cells = []
-        for metric, _ in TABLE_METRICS:
-            have = sum(r["metrics"].get(metric) is not None for r in runs)  # an unfinished lap has no time
-            of = f" ({have} of {len(runs)})" if 0 < have < len(runs) else ""
-            cells.append(_cell(_stat(s.runs, metric, off)) + of)
+        cells = [_cell(_stat(s.runs, metric, off)) + over_how_many(runs, metric) for metric, _ in TABLE_METRICS]
         lines.append(f"| {off:g} | {len(runs)} | {sum(r['passed'] for r in runs)} | " + " | ".join(cells) + " |")
     return lines
 

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from hil.evaluation import RunEvaluation, evaluate
+from hil.evaluation import RunEvaluation, evaluate, timed_lap
 from hil.trace import PHASES
 
 G = 9.81
@@ -136,7 +136,7 @@ def judge(outcome, ev: RunEvaluation | None = None) -> tuple[list[Verdict], dict
         if ev.lap_time_s is not None:
             verdicts.append(_verdict("lap_time", "s", ev.lap_time_s, specs.lap_time.max_s, "s"))
         else:  # a lap cut short is not a fast one: the time until it stopped, failed
-            timed = outcome.lap("fast") or outcome.lap("mapping")
+            timed = timed_lap(outcome)
             verdicts.append(Verdict("lap_time", "s", False, timed.time_s if timed else 0.0, float(specs.lap_time.max_s),
                                     "s", detail="the lap did not finish"))
     if not outcome.completed:

@@ -13,7 +13,7 @@ from rich.table import Table
 
 from hil.output_paths import RESULTS_HEAD, check_output
 from hil.errors import HilError
-from hil.experiments import by_offset
+from hil.experiments import by_offset, over_how_many
 from hil.results import write_results
 from hil.runner import check_offsets, expand_runs
 from hil.plant import with_plant
@@ -72,19 +72,19 @@ def summary_table(records: list[dict]) -> Table:
     """Mean ± standard deviation of the mean per offset."""
     table = Table(title="per offset: mean ± SEM over seeds", title_justify="left")
     table.add_column(escape("offset [mm]"), justify="right")
-    cells: dict[float, list[str]] = {r["offset_mm"]: [] for r in records}
+    at: dict[float, list[dict]] = {}
+    for r in records:
+        at.setdefault(r["offset_mm"], []).append(r)
+    cells: dict[float, list[str]] = {off: [] for off in at}
     for metric, label in SUMMARY_METRICS:
         table.add_column(escape(label), justify="right")
         stats = {float(o): (m, e) for o, m, e in zip(*by_offset(records, metric))}
         for off, row in cells.items():
-            runs = [r for r in records if r["offset_mm"] == off]
-            have = sum(r["metrics"].get(metric) is not None for r in runs)  # a lap that did not finish has no time
-            of = f" ({have} of {len(runs)})" if have < len(runs) else ""
-            row.append(f"{stats[off][0]:.3g} ± {stats[off][1]:.2g}{of}" if off in stats else "—")
+            row.append(f"{stats[off][0]:.3g} ± {stats[off][1]:.2g}{over_how_many(at[off], metric)}"
+                       if off in stats else "—")
     table.add_column("passed", justify="right")
     for off in sorted(cells):
-        runs = [r for r in records if r["offset_mm"] == off]
-        table.add_row(f"{off:g}", *cells[off], f"{sum(r['passed'] for r in runs)}/{len(runs)}")
+        table.add_row(f"{off:g}", *cells[off], f"{sum(r['passed'] for r in at[off])}/{len(at[off])}")
     return table
 
 
