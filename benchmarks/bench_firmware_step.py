@@ -1,4 +1,4 @@
-"""Cost of one ReferenceFirmware.step in CPython, on frames recorded in closed loop.
+"""Cost of one FusedFirmware.step in CPython, on frames recorded in closed loop.
 
     .venv/bin/python benchmarks/bench_firmware_step.py [SCENARIO] [--repeat N]
 
@@ -20,7 +20,7 @@ shared):
   L1 caches, which makes the step about twice as slow as the warm replay: this is
   the figure that counts against the 20 µs budget.
 
-``ComposedFirmware`` (the readable one-equation-per-function specification the step
+``ReferenceFirmware`` (the readable one-equation-per-function specification the step
 is tested against) is timed the same way for comparison, with the machine reference
 loop of ``bench_world_step.py`` so that figures from different moments compare.
 """
@@ -40,9 +40,9 @@ sys.path.insert(0, str(ROOT))
 
 from device_models.frames import ActuatorFrame, SensorFrame  # noqa: E402
 from device_models.world import World  # noqa: E402
-from firmware_ref.composed import ComposedFirmware  # noqa: E402
 from firmware_ref.config import FirmwareConfig  # noqa: E402
 from firmware_ref.firmware import ReferenceFirmware  # noqa: E402
+from firmware_ref.firmware_fused import FusedFirmware  # noqa: E402
 from hil.runner import robot_start_pose  # noqa: E402
 from hil.scenario_loader import load_scenario  # noqa: E402
 
@@ -61,7 +61,7 @@ class Recording:
         self.start = robot_start_pose(track, self.offset_mm / 1e3)
         self.frames: dict[str, list[SensorFrame]] = {}
         self.commands: dict[str, list[tuple[int, int, bool]]] = {}
-        fw = ReferenceFirmware(self.config)
+        fw = FusedFirmware(self.config)
         world = self.world()
         max_steps = int(sc.run.time_limit_s * sc.run.control_rate_hz)
         limit = sc.run.off_line_limit_mm / 1e3
@@ -180,7 +180,7 @@ def main() -> None:
     sizes = ", ".join(f"{len(rec.frames[p])} {p}" for p in ("calibrate", *LAPS))
     print(f"{loaded.scenario.name}, l = {rec.offset_mm:g} mm: frames recorded in closed loop ({sizes}); "
           f"µs per step, best / median of {args.repeat}")
-    for cls in (ReferenceFirmware, ComposedFirmware):
+    for cls in (FusedFirmware, ReferenceFirmware):
         alone = {lap: time_alone(cls, rec, lap, args.repeat) for lap in (*LAPS, "idle")}
         between = time_between_world_steps(cls, rec, args.repeat)
         print(f"  {cls.__name__}")

@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 from device_models.frames import ActuatorFrame  # noqa: E402
 from device_models.world import World  # noqa: E402
 from firmware_ref.config import FirmwareConfig  # noqa: E402
-from firmware_ref.firmware import ReferenceFirmware  # noqa: E402
+from firmware_ref.firmware_fused import FusedFirmware  # noqa: E402
 from hil.runner import robot_start_pose  # noqa: E402
 from hil.scenario_loader import load_scenario  # noqa: E402
 
@@ -98,8 +98,8 @@ class Lap:
                 s_last = truth.s_m
         return calibration, cmds, covered
 
-    def firmware(self) -> ReferenceFirmware:
-        fw = ReferenceFirmware()
+    def firmware(self) -> FusedFirmware:
+        fw = FusedFirmware()
         fw.reset(FirmwareConfig.from_scenario(self.loaded.scenario, self.offset_mm))
         return fw
 

@@ -25,9 +25,9 @@ import numpy as np
 import pytest
 
 from device_models.frames import ActuatorFrame, SensorFrame
-from firmware_ref.composed import ComposedFirmware
 from firmware_ref.config import FirmwareConfig
 from firmware_ref.controllers import PI, LinePID, WheelPair, scheduled_kp, steering_priority
+from firmware_ref.firmware import ReferenceFirmware
 from firmware_ref.interface import MODES, MapDump, Telemetry
 from firmware_ref.line_position import LineSensor, parabola_vertex
 from firmware_ref.mapping import LineCurvature, path_curvature
@@ -521,14 +521,14 @@ def recorded_frames(n_cal: int = 200):
     """Frames of a reference closed-loop run on the short course: calibration, then the mapping
     lap (cached: the callers only read them)."""
     from device_models.world import World
-    from firmware_ref.firmware import ReferenceFirmware
+    from firmware_ref.firmware_fused import FusedFirmware
     from hil.runner import robot_start_pose
 
     loaded = load_scenario(SHORT)
     sc, off = loaded.scenario, loaded.scenario.robot.offsets_mm[0]
     world = World(sc, loaded.track, off, np.random.default_rng(1))
     config = FirmwareConfig.from_scenario(sc, off)
-    fw = ReferenceFirmware(config)
+    fw = FusedFirmware(config)
     world.reset(*robot_start_pose(loaded.track, off / 1e3))
     world.surface_override = "background"
     fw.set_mode("calibrate")
@@ -557,7 +557,7 @@ def test_controller_step_matches_reference_on_replayed_frames(lib):
     step apart, after which every later sample is taken a step apart too."""
     config, frames = recorded_frames()
     config = dataclasses.replace(config, map_spacing_m=0.00513)
-    ref, c = ComposedFirmware(config), CControllerTarget(lib)
+    ref, c = ReferenceFirmware(config), CControllerTarget(lib)
     c.open(config)
     worst = dict.fromkeys(TEL_FLOATS, 0.0)
     for k, frame in enumerate(frames):

@@ -1,4 +1,4 @@
-"""ReferenceFirmware driving the emulated robot (device_models.World) in closed loop.
+"""FusedFirmware driving the emulated robot (device_models.World) in closed loop.
 
 The loop is driven here directly (calibration, then laps), as the runner does, so
 the firmware is judged on its own: it must finish the lap with the bar centre
@@ -17,7 +17,7 @@ import pytest
 
 from device_models.world import World
 from firmware_ref.config import FirmwareConfig
-from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FusedFirmware
 from hil.scenario import FirmwareSpec
 from hil.scenario_loader import load_scenario
 
@@ -34,7 +34,7 @@ def setup(name: str, offset_mm: float | None = None, **firmware):
     offset = sc.robot.offsets_mm[0] if offset_mm is None else offset_mm
     track = loaded.track
     world = World(sc, track, offset, np.random.default_rng(1))
-    fw = ReferenceFirmware(FirmwareConfig.from_scenario(sc, offset))
+    fw = FusedFirmware(FirmwareConfig.from_scenario(sc, offset))
     x, y, th = track.start_pose()
     start = (x - offset / 1e3 * math.cos(th), y - offset / 1e3 * math.sin(th), th)
     world.reset(*start)

@@ -1,5 +1,5 @@
-"""The fused control loop (``firmware.ReferenceFirmware``) against its readable
-specification (``composed.ComposedFirmware``, one equation per function): the same
+"""The fused control loop (``firmware_fused.FusedFirmware``) against its readable
+specification (``firmware.ReferenceFirmware``, one equation per function): the same
 frames in, bit-identical commands, telemetry and maps out, in every mode and option.
 
 The frames come from the emulated robot in closed loop (``device_models.World``
@@ -20,9 +20,9 @@ import pytest
 
 from device_models.frames import SensorFrame
 from device_models.world import World
-from firmware_ref.composed import ComposedFirmware
 from firmware_ref.config import FirmwareConfig
-from firmware_ref.firmware import FirmwareHalted, ReferenceFirmware
+from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FirmwareHalted, FusedFirmware
 from firmware_ref.interface import Telemetry
 from firmware_ref.line_position import live_normaliser, normaliser
 from hil.runner import robot_start_pose
@@ -32,14 +32,14 @@ SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 OFF_LINE_M = 0.06
 
 
-def assert_same_step(k: int, fused: ReferenceFirmware, spec: ComposedFirmware, a, b) -> None:
+def assert_same_step(k: int, fused: FusedFirmware, spec: ReferenceFirmware, a, b) -> None:
     assert (a.duty_left, a.duty_right, a.brake) == (b.duty_left, b.duty_right, b.brake), f"step {k}: command"
     for name in Telemetry.__slots__:
         x, y = getattr(fused.telemetry, name), getattr(spec.telemetry, name)
         assert type(x) is type(y) and (x == y or (x != x and y != y)), f"step {k}: telemetry {name} {x!r} != {y!r}"
 
 
-def assert_same_map(fused: ReferenceFirmware, spec: ComposedFirmware) -> int:
+def assert_same_map(fused: FusedFirmware, spec: ReferenceFirmware) -> int:
     a, b = fused.export_map(), spec.export_map()
     for f in dataclasses.fields(a):
         x, y = getattr(a, f.name), getattr(b, f.name)
@@ -50,9 +50,9 @@ def assert_same_map(fused: ReferenceFirmware, spec: ComposedFirmware) -> int:
     return len(a)
 
 
-def lockstep(config: FirmwareConfig, frames: list[SensorFrame], plan) -> tuple[ReferenceFirmware, ComposedFirmware]:
+def lockstep(config: FirmwareConfig, frames: list[SensorFrame], plan) -> tuple[FusedFirmware, ReferenceFirmware]:
     """``plan``: (mode, number of frames) in order; both firmwares step every frame."""
-    fused, spec = ReferenceFirmware(config), ComposedFirmware(config)
+    fused, spec = FusedFirmware(config), ReferenceFirmware(config)
     i = 0
     for mode, count in plan:
         fused.set_mode(mode)
@@ -74,7 +74,7 @@ def closed_loop(name: str, steps_per_lap: int, laps=("mapping", "fast")):
     config = FirmwareConfig.from_scenario(sc, offset)
     world = World(sc, track, offset, np.random.default_rng(1))
     start = robot_start_pose(track, offset / 1e3)
-    fused, spec = ReferenceFirmware(config), ComposedFirmware(config)
+    fused, spec = FusedFirmware(config), ReferenceFirmware(config)
     frames, plan, k = [], [], 0
     for mode, cap in (("calibrate", 200), *((lap, steps_per_lap) for lap in laps), ("idle", 3)):
         world.reset(*start)
@@ -140,7 +140,7 @@ def test_replay_mode_changes_and_stops(default_run):
                                          ("fast", 50), ("mapping", 4000), ("fast", 2), ("fast", 3000),
                                          ("idle", 10), ("mapping", 2000)])
     stops = set()
-    fused, spec = ReferenceFirmware(config), ComposedFirmware(config)
+    fused, spec = FusedFirmware(config), ReferenceFirmware(config)
     for mode, count in (("fast", 5), ("calibrate", 200), ("mapping", 6000)):
         fused.set_mode(mode)
         spec.set_mode(mode)
@@ -172,7 +172,7 @@ def test_normaliser_is_the_comprehension_bit_for_bit():
 
 
 def test_a_step_that_raises_halts_the_firmware_until_reset():
-    fw = ReferenceFirmware()
+    fw = FusedFirmware()
     bad = SensorFrame(9)                                          # a frame with the wrong sensor count
     with pytest.raises(ValueError):
         fw.step(bad)

@@ -1,4 +1,4 @@
-"""ReferenceFirmware as a whole: the contract, modes, the command path and the laps,
+"""FusedFirmware as a whole: the contract, modes, the command path and the laps,
 on synthetic frames from a one-line drive model (each wheel: dv/dt = b (V − k_e v))."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pytest
 
 from device_models.frames import ActuatorFrame, SensorFrame
 from firmware_ref.config import FirmwareConfig
-from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FusedFirmware
 from firmware_ref.interface import MODES, Firmware, Telemetry
 from hil.scenario import Scenario, Straight, StraightSpec, TrackSpec
 
@@ -51,7 +51,7 @@ class SimpleDrive:
         f.t_us = (f.t_us + round(dt * 1e6)) & 0xFFFFFFFF
 
 
-def run(fw: ReferenceFirmware, plant: SimpleDrive, steps: int) -> ActuatorFrame:
+def run(fw: FusedFirmware, plant: SimpleDrive, steps: int) -> ActuatorFrame:
     cmd = None
     for _ in range(steps):
         cmd = fw.step(plant.frame)
@@ -59,8 +59,8 @@ def run(fw: ReferenceFirmware, plant: SimpleDrive, steps: int) -> ActuatorFrame:
     return cmd
 
 
-def calibrated(config: FirmwareConfig | None = None) -> tuple[ReferenceFirmware, SimpleDrive]:
-    fw = ReferenceFirmware(config or FirmwareConfig())
+def calibrated(config: FirmwareConfig | None = None) -> tuple[FusedFirmware, SimpleDrive]:
+    fw = FusedFirmware(config or FirmwareConfig())
     plant = SimpleDrive(fw.config, line=False)
     plant.frame.gyro = [0, 0, 57]
     fw.set_mode("calibrate")
@@ -71,11 +71,11 @@ def calibrated(config: FirmwareConfig | None = None) -> tuple[ReferenceFirmware,
 
 
 def test_contract():
-    fw = ReferenceFirmware()
+    fw = FusedFirmware()
     assert isinstance(fw, Firmware) and isinstance(fw.telemetry, Telemetry)
     assert set(TELEMETRY_FIELDS) <= set(Telemetry.__slots__)
     assert fw.build_id == f"{fw.version}+{fw.config.digest()}" and len(fw.config.digest()) == 8
-    assert ReferenceFirmware(dataclasses.replace(FirmwareConfig(), line_kp=1.0)).build_id != fw.build_id
+    assert FusedFirmware(dataclasses.replace(FirmwareConfig(), line_kp=1.0)).build_id != fw.build_id
     frame = SensorFrame()
     assert fw.step(frame) is fw.step(frame)                      # the same command object, refilled
     assert fw.telemetry.mode == "idle" and not fw.step(frame).brake   # idle: motors coast

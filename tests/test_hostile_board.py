@@ -17,7 +17,7 @@ from support.ptys import emulator, pty_pair
 
 from device_models.frames import SensorFrame
 from firmware_ref.config import FirmwareConfig
-from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FusedFirmware
 from firmware_ref.interface import Telemetry
 from hil.api import run_plan
 from hil.errors import HilError
@@ -187,7 +187,7 @@ def test_telemetry_packing_saturates_instead_of_overflowing():
     assert got.vbat_v == pytest.approx(3.4028235e38)
 
 
-class Wild(ReferenceFirmware):
+class Wild(FusedFirmware):
     """Telemetry no float32 holds, whatever the config (a firmware's bug, not the rig's)."""
 
     def step(self, frame):
@@ -205,7 +205,7 @@ def test_a_sensor_frame_after_any_telemetry_gets_its_telemetry_and_actuator():
     assert (got.vbat_v, got.x_m) == (math.inf, -math.inf)
 
 
-class Crashing(ReferenceFirmware):
+class Crashing(FusedFirmware):
     def step(self, frame):
         raise ZeroDivisionError("float division by zero")
 
@@ -297,7 +297,7 @@ def test_endless_config_packets_of_new_keys_cost_no_memory():
 
 
 def test_a_config_the_firmware_refuses_on_reset_is_an_error_and_the_old_config_stays():
-    class Picky(ReferenceFirmware):
+    class Picky(FusedFirmware):
         def reset(self, config):
             if config.line_kp == 1.0:
                 raise ValueError("line_kp 1.0 is unlucky")

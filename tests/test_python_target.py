@@ -70,10 +70,10 @@ def test_a_module_that_fails_to_import_is_a_one_line_error(tmp_path, capsys):
 
 
 FAULTY = '''
-from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FusedFirmware
 
 
-class RaisesAtStep500(ReferenceFirmware):
+class RaisesAtStep500(FusedFirmware):
     def reset(self, config):
         super().reset(config)
         self.steps = 0
@@ -85,12 +85,12 @@ class RaisesAtStep500(ReferenceFirmware):
         return super().step(frame)
 
 
-class ReturnsNothing(ReferenceFirmware):
+class ReturnsNothing(FusedFirmware):
     def step(self, frame):
         super().step(frame)
 
 
-class MapFails(ReferenceFirmware):
+class MapFails(FusedFirmware):
     def export_map(self):
         raise KeyError("map")
 '''

@@ -26,7 +26,7 @@ import time
 from dataclasses import dataclass
 
 from device_models.frames import SensorFrame
-from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FusedFirmware
 from firmware_ref.interface import Firmware
 from hil.errors import HilError
 from hil.link import config_keys
@@ -67,7 +67,7 @@ class BoardServer:
 
     def __init__(self, transport, firmware: Firmware | None = None, faults=(), seed: int = 0) -> None:
         self.transport = transport
-        self.firmware = firmware or ReferenceFirmware()
+        self.firmware = firmware or FusedFirmware()
         self.faults = {f.frame: f for f in faults}
         self._rng = random.Random(seed)
         self._deframer = Deframer()

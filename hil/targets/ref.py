@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FusedFirmware
 from hil.errors import HilError
 from hil.targets.base import FirmwareIdentity, Target
 
@@ -13,7 +13,7 @@ class RefTarget(Target):
     def __init__(self, options: str = "") -> None:
         if options:
             raise HilError(f"--target ref takes no options, got 'ref:{options}'")
-        self._fw = ReferenceFirmware()
+        self._fw = FusedFirmware()
 
     def open(self, config) -> FirmwareIdentity:
         self._fw.reset(config)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from device_models.frames import ActuatorFrame
-from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FusedFirmware
 from firmware_ref.interface import Telemetry
 
 PIVOT_DUTY = 2500  # of ±10000: a slow pivot
@@ -28,7 +28,7 @@ class PivotingFirmware:
     TURN_RAD = math.pi
 
     def reset(self, config) -> None:
-        self._fw = ReferenceFirmware()
+        self._fw = FusedFirmware()
         self._fw.reset(config)
         self.build_id = f"{type(self).__name__}+{self._fw.build_id}"
         self._mode, self._pivoting, self._done, self._stopped = "idle", False, False, False

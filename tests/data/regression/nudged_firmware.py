@@ -2,12 +2,12 @@
 
 from dataclasses import replace
 
-from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FusedFirmware
 
 NUDGE = 1e-9
 
 
-class NudgedFirmware(ReferenceFirmware):
+class NudgedFirmware(FusedFirmware):
     name = "nudged_fw"
 
     def reset(self, config) -> None:

@@ -2,10 +2,10 @@
 
 from dataclasses import replace
 
-from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FusedFirmware
 
 
-class UserFirmware(ReferenceFirmware):
+class UserFirmware(FusedFirmware):
     """Version 1.0: the reference algorithms under the user's own identity."""
 
     name = "user_fw"

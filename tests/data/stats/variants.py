@@ -4,16 +4,16 @@ identity, run with ``--target python:tests/data/stats/variants.py:CLASS``."""
 
 from dataclasses import replace
 
-from firmware_ref.firmware import ReferenceFirmware
+from firmware_ref.firmware_fused import FusedFirmware
 
 
 def scaled(name: str, doc: str, **factors: float) -> type:
     """A subclass of the reference firmware that multiplies the named ``FirmwareConfig`` fields."""
 
     def reset(self, config) -> None:
-        ReferenceFirmware.reset(self, replace(config, **{k: getattr(config, k) * f for k, f in factors.items()}))
+        FusedFirmware.reset(self, replace(config, **{k: getattr(config, k) * f for k, f in factors.items()}))
 
-    return type(name, (ReferenceFirmware,), {"__doc__": doc, "name": name, "version": "1.0.0", "reset": reset})
+    return type(name, (FusedFirmware,), {"__doc__": doc, "name": name, "version": "1.0.0", "reset": reset})
 
 
 NudgedKp = scaled("nudged_kp", "line_kp × (1 + 1e-9): the same firmware for every practical purpose.",
