@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_firmware_step.py [SCENARIO] [--repeat N]
 
-First the emulated robot (``device_models.World``) runs the scenario's first offset
+First the emulated robot (``device_models.world_fused.FusedWorld``) runs the scenario's first offset
 with the reference firmware in closed loop — calibration, a mapping lap, a fast lap,
 as the runner does — and every ``SensorFrame`` is copied. Then the firmware alone is
 timed on a replay of those frames (its commands now differ from the recorded world,
@@ -39,10 +39,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from device_models.frames import ActuatorFrame, SensorFrame  # noqa: E402
-from device_models.world import World  # noqa: E402
+from device_models.world_fused import FusedWorld  # noqa: E402
 from firmware_ref.config import FirmwareConfig  # noqa: E402
 from firmware_ref.firmware import ReferenceFirmware  # noqa: E402
 from firmware_ref.firmware_fused import FusedFirmware  # noqa: E402
+from hil.model_params import world_params  # noqa: E402
 from hil.runner import robot_start_pose  # noqa: E402
 from hil.scenario_loader import load_scenario  # noqa: E402
 
@@ -80,15 +81,16 @@ class Recording:
                     break
             fw.set_mode("idle")
 
-    def world(self) -> World:
+    def world(self) -> FusedWorld:
         sc = self.loaded.scenario
-        return World(sc, self.loaded.track, self.offset_mm, np.random.default_rng(self.seed))
+        return FusedWorld(world_params(sc), self.loaded.track, self.offset_mm / 1000.0,
+                          np.random.default_rng(self.seed))
 
-    def _begin(self, world: World, phase: str) -> None:
+    def _begin(self, world: FusedWorld, phase: str) -> None:
         world.reset(*self.start)
         world.surface_override = "background" if phase == "calibrate" else None
 
-    def replay_world(self, world: World, phase: str):
+    def replay_world(self, world: FusedWorld, phase: str):
         """Drive ``world`` through ``phase`` with the recorded commands; yields once per step
         (between ``actuate`` and the next ``sense``)."""
         self._begin(world, phase)

@@ -8,8 +8,8 @@ Each figure is the best of several repeats (the machine may be shared):
 - ``plant step``: one control period of the plant alone at constant PWM on the start straight
   (``ComponentPlant.step``, the Python plant as component calls, and ``FmuPlant.step``:
   set the inputs, ``fmi2DoStep``, read the outputs);
-- ``world step``: ``sense()`` and ``actuate()`` of the World a run uses: the fused ``World`` for
-  the Python plant, ``ComposedWorld`` around the ``FmuPlant`` for the FMU;
+- ``world step``: ``sense()`` and ``actuate()`` of the World a run uses: the ``FusedWorld`` for
+  the Python plant, ``World`` around the ``FmuPlant`` for the FMU;
 - ``whole loop``: ``runner.execute`` of the scenario (calibration and laps, reference firmware,
   trace recording), steps per second of wall time and the real-time factor.
 """
@@ -27,12 +27,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from device_models.composed import ComposedWorld  # noqa: E402
 from device_models.fmu_plant import FmuPlant  # noqa: E402
 from device_models.frames import ActuatorFrame  # noqa: E402
 from device_models.plant import ComponentPlant  # noqa: E402
 from device_models.world import World  # noqa: E402
+from device_models.world_fused import FusedWorld  # noqa: E402
 from hil.commands.fmu import build_fmu  # noqa: E402
+from hil.model_params import fmu_params, world_params  # noqa: E402
 from hil.plant import with_plant  # noqa: E402
 from hil.runner import execute, expand_runs  # noqa: E402
 from hil.scenario import FmuSpec  # noqa: E402
@@ -100,19 +101,21 @@ def main() -> int:
         loaded = load_scenario(args.scenario)
         scenario, track = loaded.scenario, loaded.track
         offset = scenario.robot.offsets_mm[0]
-        dt = 1.0 / scenario.run.control_rate_hz
+        params = world_params(scenario)
+        dt = params.dt_s
 
         def fmu_plant() -> FmuPlant:
-            return FmuPlant(fmu, scenario.plant.fmu or FmuSpec(path=str(fmu)), scenario.plant, scenario.robot, dt,
-                            fmu.name)
+            return FmuPlant(fmu_params(scenario.plant.fmu or FmuSpec(path=str(fmu)), scenario.plant, scenario.robot,
+                                       str(fmu), fmu.name), dt)
 
-        python_world = World(scenario, track, offset, np.random.default_rng(1))
-        fmu_world = ComposedWorld(scenario, track, offset, np.random.default_rng(1), plant=fmu_plant())
+        python_world = FusedWorld(params, track, offset / 1000.0, np.random.default_rng(1))
+        fmu_world = World(params, track, offset / 1000.0, np.random.default_rng(1), plant=fmu_plant())
         start = python_world.truth.x, python_world.truth.y, python_world.truth.theta
         print(f"plant FMU vs Python plant, {args.scenario.name} at l = {offset:g} mm, {dt * 1e3:g} ms period")
-        print(f"  plant step alone   : Python (components) {plant_step(ComponentPlant(scenario), start):5.2f} µs"
+        python_plant = ComponentPlant(params.plant, dt)
+        print(f"  plant step alone   : Python (components) {plant_step(python_plant, start):5.2f} µs"
               f"   FMU {plant_step(fmu_plant(), start):5.2f} µs")
-        for name, w in (("Python, fused World", python_world), ("FMU, ComposedWorld ", fmu_world)):
+        for name, w in (("Python, fused World", python_world), ("FMU, World       ", fmu_world)):
             s, a = world_step(w)
             print(f"  world step, {name}: {s + a:5.2f} µs (sense {s:.2f} + actuate {a:.2f})")
         for name, plant in (("Python", "python"), ("FMU   ", f"fmu:{fmu}")):

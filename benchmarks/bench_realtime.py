@@ -21,10 +21,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from device_models.world import World  # noqa: E402
+from device_models.world_fused import FusedWorld  # noqa: E402
 from firmware_ref.config import FirmwareConfig  # noqa: E402
 from firmware_ref.firmware_fused import FusedFirmware  # noqa: E402
 from hil.api import run_plan  # noqa: E402
+from hil.model_params import world_params  # noqa: E402
 from hil.runner import _course, execute, expand_runs, robot_start_pose  # noqa: E402
 from hil.scenario_loader import load_scenario  # noqa: E402
 
@@ -51,7 +52,7 @@ def whole_runs(plan, repeat: int) -> None:
 def breakdown(loaded, offset_mm: float, steps: int = 15000) -> None:
     """Per-step cost of each part of the loop on the mapping lap."""
     scenario, track = loaded.scenario, loaded.track
-    world = World(scenario, track, offset_mm, np.random.default_rng(1))
+    world = FusedWorld(world_params(scenario), track, offset_mm / 1000.0, np.random.default_rng(1))
     fw = FusedFirmware()
     fw.reset(FirmwareConfig.from_scenario(scenario, offset_mm))
     start = robot_start_pose(track, offset_mm / 1000)

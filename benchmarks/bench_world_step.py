@@ -28,9 +28,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from device_models.frames import ActuatorFrame  # noqa: E402
-from device_models.world import World  # noqa: E402
+from device_models.world_fused import FusedWorld  # noqa: E402
 from firmware_ref.config import FirmwareConfig  # noqa: E402
 from firmware_ref.firmware_fused import FusedFirmware  # noqa: E402
+from hil.model_params import world_params  # noqa: E402
 from hil.runner import robot_start_pose  # noqa: E402
 from hil.scenario_loader import load_scenario  # noqa: E402
 
@@ -38,7 +39,7 @@ REPEATS = 7
 STEPS = 4000
 
 
-def straight(w: World) -> float:
+def straight(w: FusedWorld) -> float:
     """µs per step at constant PWM on the start straight."""
     start = w.truth.x, w.truth.y, w.truth.theta
     cmd = ActuatorFrame(1500, 1500)
@@ -65,10 +66,11 @@ class Lap:
         self.calibration_steps = int(round(run.calibration_s * run.control_rate_hz))
         self.start = robot_start_pose(loaded.track, offset_mm / 1000.0)
 
-    def world(self) -> World:
-        return World(self.loaded.scenario, self.loaded.track, self.offset_mm, np.random.default_rng(1))
+    def world(self) -> FusedWorld:
+        return FusedWorld(world_params(self.loaded.scenario), self.loaded.track, self.offset_mm / 1000.0,
+                          np.random.default_rng(1))
 
-    def calibrate(self, w: World, step) -> list[ActuatorFrame]:
+    def calibrate(self, w: FusedWorld, step) -> list[ActuatorFrame]:
         w.reset(*self.start)
         w.surface_override = "background"
         cmds = []

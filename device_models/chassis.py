@@ -23,10 +23,10 @@ import math
 from math import cos, sin
 
 from device_models.motor import MotorConstants
-from hil.scenario import PlantSpec, RobotSpec
+from device_models.params import PlantParams
 
 G = 9.80665  # standard gravity, m/s²
-_SEPARATION_NM = 1e-9  # gear flanks part when the transmitted torque reverses past this
+SEPARATION_NM = 1e-9  # gear flanks part when the transmitted torque reverses past this
 
 
 class Drive:
@@ -60,6 +60,36 @@ class Drive:
         self.rim_mass = self._md_free
         self.rim_trial = 0.0
 
+    # the constants, read-only (the fused World reads them once)
+    @property
+    def motor_inertia_kgm2(self) -> float:
+        """Rotor inertia referred to the wheel, J_m."""
+        return self._jm
+
+    @property
+    def wheel_inertia_kgm2(self) -> float:
+        return self._jw
+
+    @property
+    def friction_nm(self) -> float:
+        """The motor's Coulomb friction at the wheel, τ_c."""
+        return self._tau_c
+
+    @property
+    def half_play_rad(self) -> float:
+        """Half the gear backlash: the gap's bound."""
+        return self._half_play
+
+    @property
+    def rim_mass_engaged_kg(self) -> float:
+        """Motor and wheel inertia seen at the rim, (J_m + J_w)/r²."""
+        return self._md_engaged
+
+    @property
+    def rim_mass_free_kg(self) -> float:
+        """The wheel's inertia alone seen at the rim, J_w/r² (gear in its play)."""
+        return self._md_free
+
     @property
     def angle_motor(self) -> float:
         """Motor shaft angle referred to the wheel (rad): what the encoder measures."""
@@ -76,7 +106,7 @@ class Drive:
             # the flanks part when the gear torque would pull: τ_g = τ − τ_f − J_m·α (α of the last step)
             w = self.omega_wheel
             tau_f = self._tau_c if w > 0.0 else (-self._tau_c if w < 0.0 else max(-self._tau_c, min(self._tau_c, tau)))
-            if (tau - tau_f - self._jm * self._alpha) * self.engaged < -_SEPARATION_NM:
+            if (tau - tau_f - self._jm * self._alpha) * self.engaged < -SEPARATION_NM:
                 self.engaged = 0
         if self.engaged:
             md = self._md_engaged
@@ -131,12 +161,11 @@ class Chassis:
         "slip_left", "slip_right", "sliding",
     )
 
-    def __init__(self, plant: PlantSpec, robot: RobotSpec, motor: MotorConstants) -> None:
-        d_l, d_r = plant.true_wheel_diameter_mm or (robot.wheel_diameter_mm, robot.wheel_diameter_mm)
-        backlash = math.radians(plant.motor.backlash_deg)
-        self.left = Drive(d_l / 2000.0, motor, plant.wheel_inertia_kgm2, backlash)
-        self.right = Drive(d_r / 2000.0, motor, plant.wheel_inertia_kgm2, backlash)
-        b = (plant.true_wheel_base_mm or robot.wheel_base_mm) / 1000.0
+    def __init__(self, plant: PlantParams, motor: MotorConstants) -> None:
+        backlash = plant.motor.backlash_rad
+        self.left = Drive(plant.wheel_diameter_left_m / 2.0, motor, plant.wheel_inertia_kgm2, backlash)
+        self.right = Drive(plant.wheel_diameter_right_m / 2.0, motor, plant.wheel_inertia_kgm2, backlash)
+        b = plant.wheel_base_m
         m, jz = plant.mass_kg, plant.yaw_inertia_kgm2
         self.base_m = b
         # mass matrix in the wheel-contact speeds (u_L, u_R) = (v − ωb/2, v + ωb/2):
@@ -146,6 +175,22 @@ class Chassis:
         self._cap_long = plant.tyre.mu_longitudinal * m * G / 2.0  # N per wheel
         self._cap_lat_acc = plant.tyre.mu_lateral * G              # m/s²
         self.place(0.0, 0.0, 0.0)
+
+    # the constants, read-only (the fused World reads them once)
+    @property
+    def inverse_mass(self) -> tuple[float, float]:
+        """(p, q): the inverse mass matrix [[p, q], [q, p]] in the wheel-contact speeds."""
+        return self._p, self._q
+
+    @property
+    def long_force_cap_n(self) -> float:
+        """The largest longitudinal tyre force per wheel, μ_long·m·g/2."""
+        return self._cap_long
+
+    @property
+    def lat_accel_cap_mps2(self) -> float:
+        """The largest lateral acceleration the tyres hold, μ_lat·g."""
+        return self._cap_lat_acc
 
     def place(self, x: float, y: float, theta: float) -> None:
         """Put the robot at a pose, at rest (wheel angles and gear play are kept)."""
@@ -176,7 +221,7 @@ class Chassis:
         pl, pr = (arr * sl - q * sr) / det, (all_ * sr - q * sl) / det
         cap = self._cap_long * dt
         if pl > cap or pl < -cap or pr > cap or pr < -cap:
-            pl, pr = _box(pl, pr, sl, sr, all_, arr, q, cap)
+            pl, pr = box_impulses(pl, pr, sl, sr, all_, arr, q, cap)
         ul += p * pl + q * pr
         ur += q * pl + p * pr
         wl = left.rim_trial - pl * il
@@ -202,7 +247,7 @@ class Chassis:
         self.v, self.v_lat, self.omega = v, vy, w
 
 
-def _box(pl: float, pr: float, sl: float, sr: float, all_: float, arr: float, q: float, cap: float):
+def box_impulses(pl: float, pr: float, sl: float, sr: float, all_: float, arr: float, q: float, cap: float):
     """Active-set solution of the 2×2 rolling problem with |P| ≤ cap (a slipping tyre gives μN)."""
     out_l = pl > cap or pl < -cap
     out_r = pr > cap or pr < -cap

@@ -48,6 +48,15 @@ class Encoder:
         self.lost = 0     # counts lost to aliasing since start (signed)
         self.value = 0    # u16 counter as the MCU reads it
 
+    @property
+    def counts_per_rad(self) -> float:
+        return self._counts_per_rad
+
+    @property
+    def samples_per_step(self) -> float:
+        """Decoder samples per control period (``inf``: no count-rate limit)."""
+        return self._samples
+
     def update(self, motor_angle_rad: float) -> int:
         """New counter value for the motor angle (rad, referred to the wheel) at the end of a period."""
         pos = motor_angle_rad * self._counts_per_rad

@@ -2,7 +2,7 @@
 
 Every control period the rig sets the duty (and brake) inputs, calls ``fmi2DoStep(t, dt)``
 and reads the mapped outputs into ``state``; the sensors stay the rig's
-(``composed.ComposedWorld``). ``place(x, y, θ)``: the first time, the FMU is initialised
+(``world.World``). ``place(x, y, θ)``: the first time, the FMU is initialised
 with the start-pose parameters; later (the robot carried) it is reset and initialised again,
 with the ``carry`` variables' values as their start parameters, and the rig keeps the wheel
 and motor angles continuous (the encoders run on). The hot path calls fmpy's ctypes functions
@@ -14,8 +14,10 @@ from __future__ import annotations
 import shutil
 import tempfile
 import weakref
+from collections.abc import Mapping
 from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
+from typing import Any
 
 import fmpy
 from fmpy import extract, read_model_description, supported_platforms
@@ -28,10 +30,10 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
+from device_models.fmu_errors import FmuError
 from device_models.frames import DUTY_MAX
+from device_models.params import FmuParams
 from device_models.plant import PlantState
-from hil.errors import HilError
-from hil.scenario import PLANT_QUANTITIES, FmuSpec, PlantSpec, RobotSpec
 
 FMI2_WARNING = 1  # statuses above this are failures
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -47,55 +49,46 @@ OUTPUTS = (
 ANGLES = ("wheel_angle_left", "wheel_angle_right", "motor_angle_left", "motor_angle_right")
 
 
-def plant_quantities(plant: PlantSpec, robot: RobotSpec) -> dict[str, float]:
-    """The values ``plant.fmu.parameters`` can name (``hil.scenario.PLANT_QUANTITIES``), in the scenario's units."""
-    d_l, d_r = plant.true_wheel_diameter_mm or (robot.wheel_diameter_mm, robot.wheel_diameter_mm)
-    values = {"wheel_diameter_left_mm": d_l, "wheel_diameter_right_mm": d_r,
-              "wheel_base_mm": plant.true_wheel_base_mm or robot.wheel_base_mm}
-    for name in PLANT_QUANTITIES:
-        if name not in values:  # a field of PlantSpec, dotted into its sections
-            section, _, field = name.rpartition(".")
-            values[name] = float(getattr(getattr(plant, section) if section else plant, field))
-    return values
-
-
 class FmuPlant:
     """One FMU instance stepped in lockstep: ``place``, ``step``, ``state`` (see ``plant.py``).
 
-    ``shown`` names the FMU in errors (the path as the user wrote it). Any problem with the
-    file, its kind, its platform, a mapped variable, its initialisation or a step is a
-    :class:`HilError` naming the FMU (and the field, step and time).
+    ``params.shown`` names the FMU in errors (the path as the user wrote it). Any problem with
+    the file, its kind, its platform, a mapped variable, its initialisation or a step is an
+    :class:`FmuError` naming the FMU (and the field, step and time).
     """
 
-    def __init__(self, path: Path, spec: FmuSpec, plant: PlantSpec, robot: RobotSpec, dt: float, shown: str):
-        self.shown = shown
+    def __init__(self, params: FmuParams, dt: float) -> None:
+        self.shown = shown = params.shown
         self.dt = dt
         self.state = PlantState()
-        md = _model_description(Path(path), shown)
+        path = Path(params.path)
+        md = _model_description(path, shown)
         self._vars = {v.name: v for v in md.modelVariables}
-        self._start_values = self._parameter_values(spec, plant_quantities(plant, robot))
-        m = spec.variables
-        self._pose_vr = [self._vr(getattr(m, f), f"variables.{f}", ("parameter",), ("Real",))
+        self._start_values = self._parameter_values(params)
+        m = _Mapping(params.variables)
+        self._pose_vr = [self._vr(m.required(f), f"variables.{f}", ("parameter",), ("Real",))
                          for f in ("x_start_m", "y_start_m", "theta_start_rad")]
         self._carry = [(self._vr(src, f"carry.{src}", ("output", "local"), ("Real",)),
-                        self._vr(dst, f"carry.{src}", ("parameter",), ("Real",))) for src, dst in spec.carry.items()]
-        inputs = [self._vr(m.duty_left, "variables.duty_left", ("input",), ("Real",)),
-                  self._vr(m.duty_right, "variables.duty_right", ("input",), ("Real",))]
-        self._brake_vr = None  # a Boolean brake input (set when it changes); a Real one is the third Real input
-        if m.brake is not None:
-            vr = self._vr(m.brake, "variables.brake", ("input",), ("Boolean", "Real"))
-            if self._vars[m.brake].type == "Real":
+                        self._vr(dst, f"carry.{src}", ("parameter",), ("Real",))) for src, dst in params.carry.items()]
+        inputs = [self._vr(m.required("duty_left"), "variables.duty_left", ("input",), ("Real",)),
+                  self._vr(m.required("duty_right"), "variables.duty_right", ("input",), ("Real",))]
+        self._brake_vr: Any = None  # a Boolean brake input (set when it changes); a Real one is the third Real input
+        brake = m.get("brake")
+        if brake is not None:
+            vr = self._vr(brake, "variables.brake", ("input",), ("Boolean", "Real"))
+            if self._vars[brake].type == "Real":
                 inputs.append(vr)
             else:
                 self._brake_vr = (c_uint * 1)(vr)
-        mapped = [(getattr(m, f), f, attr) for f, attr in OUTPUTS if getattr(m, f) is not None]
+        mapped = [(name, f, attr) for f, attr in OUTPUTS if (name := m.get(f)) is not None]
         out_vr = [self._vr(name, f"variables.{f}", ("output", "local"), ("Real",)) for name, f, _ in mapped]
         self._out_names = [attr for _, _, attr in mapped]
-        self._sliding_vr = None if m.sliding is None else \
-            (c_uint * 1)(self._vr(m.sliding, "variables.sliding", ("output", "local"), ("Boolean",)))
+        sliding = m.get("sliding")
+        self._sliding_vr: Any = None if sliding is None else \
+            (c_uint * 1)(self._vr(sliding, "variables.sliding", ("output", "local"), ("Boolean",)))
         self._wheel_from_motor = [(f"wheel_angle_{side}", f"motor_angle_{side}") for side in ("left", "right")
-                                  if getattr(m, f"wheel_angle_{side}_rad") is None]  # unmapped: the motor's
-        self._full_scale = spec.duty_full_scale
+                                  if m.get(f"wheel_angle_{side}_rad") is None]  # unmapped: the motor's
+        self._full_scale = params.duty_full_scale
         self._n_in, self._n_out = len(inputs), len(out_vr)
         self._in_vr, self._in = (c_uint * len(inputs))(*inputs), (c_double * len(inputs))()
         self._out_vr, self._out = (c_uint * len(out_vr))(*out_vr), (c_double * len(out_vr))()
@@ -104,7 +97,8 @@ class FmuPlant:
         self._log: list[str] = []
         self._steps = 0
         self._initialised = False
-        self._open(md, Path(path))
+        self._brake: bool | None = None
+        self._open(md, path)
 
     # ------------------------------------------------------------------ the plant contract
     def place(self, x: float, y: float, theta: float) -> None:
@@ -151,7 +145,7 @@ class FmuPlant:
             self._fail("fmi2SetReal", status)
         status = self._do_step(c, self._t, self._h, self._true)
         if status > FMI2_WARNING:
-            raise HilError(f"{self.shown}: fmi2DoStep failed at step {self._steps + 1} (t = {t:.3f} s): "
+            raise FmuError(f"{self.shown}: fmi2DoStep failed at step {self._steps + 1} (t = {t:.3f} s): "
                            f"{self._last_message(status)}")
         self._steps += 1
         self._read()
@@ -163,18 +157,18 @@ class FmuPlant:
         """The value reference of a mapped variable, checked to exist with a causality and type that fit."""
         var = self._vars.get(name)
         if var is None:
-            raise HilError(f"{self.shown}: no variable '{name}' (plant.fmu.{where})")
+            raise FmuError(f"{self.shown}: no variable '{name}' (plant.fmu.{where})")
         if var.causality not in causalities or var.type not in types:
-            raise HilError(f"{self.shown}: '{name}' (plant.fmu.{where}) is a {var.type} {var.causality}, "
+            raise FmuError(f"{self.shown}: '{name}' (plant.fmu.{where}) is a {var.type} {var.causality}, "
                            f"expected a {' or '.join(types)} {' or '.join(causalities)}")
         return var.valueReference
 
-    def _parameter_values(self, spec: FmuSpec, quantities: dict[str, float]) -> dict[int, float]:
+    def _parameter_values(self, params: FmuParams) -> dict[int, float]:
         """Value reference → start value of every parameter the scenario sets."""
-        values = {self._vr(name, f"parameters.{name}", ("parameter",), ("Real",)): quantities[q]
-                  for name, q in spec.parameters.items()}
+        values = {self._vr(name, f"parameters.{name}", ("parameter",), ("Real",)): v
+                  for name, v in params.parameters.items()}
         values.update((self._vr(name, f"start_values.{name}", ("parameter",), ("Real",)), v)
-                      for name, v in spec.start_values.items())
+                      for name, v in params.start_values.items())
         return values
 
     def _open(self, md, path: Path) -> None:
@@ -195,7 +189,7 @@ class FmuPlant:
             fmu.instantiate(callbacks=callbacks)
         except Exception as err:  # fmpy raises bare Exceptions: a library that does not load, a refused instance
             shutil.rmtree(unzipdir, ignore_errors=True)
-            raise HilError(f"{self.shown}: cannot instantiate: {self._log[-1] if self._log else err}") from None
+            raise FmuError(f"{self.shown}: cannot instantiate: {self._log[-1] if self._log else err}") from None
         self._fmu, self._c = fmu, fmu.component
         self._functions = fmu._functions  # fmpy's ctypes functions (argtypes set), off the hot path
         # the hot path: the same functions without argtypes, called with ready ctypes arguments (0.4 µs a call, not 1)
@@ -222,7 +216,7 @@ class FmuPlant:
 
     def _apply_offsets(self) -> None:
         st = self.state
-        for name, offset in zip(ANGLES, self._offsets):
+        for name, offset in zip(ANGLES, self._offsets or ()):
             setattr(st, name, getattr(st, name) + offset)
 
     def _get_reals(self, vrs: list[int]) -> list[float]:
@@ -236,30 +230,48 @@ class FmuPlant:
             self._fail(name, status)
 
     def _fail(self, name: str, status: int) -> None:
-        raise HilError(f"{self.shown}: {name} failed at t = {self._steps * self.dt:.3f} s: "
+        raise FmuError(f"{self.shown}: {name} failed at t = {self._steps * self.dt:.3f} s: "
                        f"{self._last_message(status)}")
 
     def _last_message(self, status: int) -> str:
         return self._log[-1] if self._log else f"status {STATUS[status] if status < len(STATUS) else status}"
 
 
+class _Mapping:
+    """``FmuParams.variables``, read by field."""
+
+    __slots__ = ("_names",)
+
+    def __init__(self, names: Mapping[str, str | None]) -> None:
+        self._names = names
+
+    def get(self, field: str) -> str | None:
+        return self._names.get(field)
+
+    def required(self, field: str) -> str:
+        name = self._names.get(field)
+        if name is None:
+            raise FmuError(f"plant.fmu.variables.{field}: the FMU interface needs this variable")
+        return name
+
+
 def _model_description(path: Path, shown: str):
     """The FMU's model description, checked to be FMI 2.0 co-simulation with a binary for this platform."""
     if not path.is_file():
-        raise HilError(f"{shown}: no such file" if not path.exists() else f"{shown}: not a file")
+        raise FmuError(f"{shown}: no such file" if not path.exists() else f"{shown}: not a file")
     try:
         md = read_model_description(str(path))
     except Exception as err:  # fmpy raises bare Exceptions (a zip without modelDescription.xml, bad XML, ...)
-        raise HilError(f"{shown}: not a readable FMU ({err})") from None
+        raise FmuError(f"{shown}: not a readable FMU ({err})") from None
     if md.fmiVersion != "2.0":
-        raise HilError(f"{shown}: an FMI {md.fmiVersion} FMU; the rig runs FMI 2.0 co-simulation FMUs")
+        raise FmuError(f"{shown}: an FMI {md.fmiVersion} FMU; the rig runs FMI 2.0 co-simulation FMUs")
     if md.coSimulation is None:
-        raise HilError(f"{shown}: a model-exchange FMU; the rig needs a co-simulation FMU (FMI 2.0)")
+        raise FmuError(f"{shown}: a model-exchange FMU; the rig needs a co-simulation FMU (FMI 2.0)")
     platforms = supported_platforms(str(path))
     if fmpy.platform not in platforms:
         has = ", ".join(p for p in platforms if p != "c-code") or "none"
         hint = f"; it has sources: build the binary with `fmpy compile {shown}`" if "c-code" in platforms else ""
-        raise HilError(f"{shown}: no binary for {fmpy.platform} (binaries: {has}){hint}")
+        raise FmuError(f"{shown}: no binary for {fmpy.platform} (binaries: {has}){hint}")
     return md
 
 

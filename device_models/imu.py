@@ -23,7 +23,7 @@ import math
 from math import floor
 
 from device_models.frames import ACCEL_G_PER_DIGIT, GYRO_DPS_PER_DIGIT, I16_MAX, I16_MIN, MAG_UT_PER_DIGIT
-from hil.scenario import NoiseSpec
+from device_models.params import NoiseParams
 
 G0 = 9.80665  # m/s² per g
 NOISE_COLUMNS = 9  # gyro xyz, accel xyz, mag xyz: one standard normal each per sample
@@ -34,20 +34,36 @@ class Imu:
 
     __slots__ = ("_gyro_gain", "_acc_gain", "_mag_x", "_mag_y", "float_channels", "int_channels")
 
-    def __init__(self, noise: NoiseSpec, earth_field_ut: tuple[float, float, float], sample_rate_hz: float) -> None:
+    def __init__(self, noise: NoiseParams, earth_field_t: tuple[float, float, float], sample_rate_hz: float) -> None:
         self._gyro_gain = math.degrees(1.0) * (1.0 + noise.gyro_scale_error) / GYRO_DPS_PER_DIGIT  # digit per rad/s
         self._acc_gain = 1.0 / (G0 * ACCEL_G_PER_DIGIT)  # digit per m/s²
-        bias = noise.gyro_bias_dps / GYRO_DPS_PER_DIGIT
-        g_sig = noise.gyro_noise_dps_per_rthz * math.sqrt(sample_rate_hz / 2.0) / GYRO_DPS_PER_DIGIT
-        a_sig = noise.accel_noise_mg * 1e-3 / ACCEL_G_PER_DIGIT
-        m_sig = noise.mag_noise_ut / MAG_UT_PER_DIGIT
-        bx, by, bz = (b / MAG_UT_PER_DIGIT for b in earth_field_ut)
+        bias = math.degrees(noise.gyro_bias_rad_s) / GYRO_DPS_PER_DIGIT
+        g_sig = math.degrees(noise.gyro_noise_rad_s_per_rthz) * math.sqrt(sample_rate_hz / 2.0) / GYRO_DPS_PER_DIGIT
+        a_sig = noise.accel_noise_m_s2 / G0 / ACCEL_G_PER_DIGIT
+        m_sig = noise.mag_noise_t * 1e6 / MAG_UT_PER_DIGIT
+        bx, by, bz = (b * 1e6 / MAG_UT_PER_DIGIT for b in earth_field_t)
         self._mag_x, self._mag_y = bx, by
         # (noise column, base, σ): gyro z, accel x, accel y, mag x, mag y carry a signal
         self.float_channels = [(2, bias, g_sig), (3, 0.0, a_sig), (4, 0.0, a_sig), (6, 0.0, m_sig), (7, 0.0, m_sig)]
         # (noise column, base, σ, lo, hi): gyro x, gyro y, accel z (+1 g), mag z are constant + noise
         self.int_channels = [(0, bias, g_sig, I16_MIN, I16_MAX), (1, bias, g_sig, I16_MIN, I16_MAX),
                              (5, 1.0 / ACCEL_G_PER_DIGIT, a_sig, I16_MIN, I16_MAX), (8, bz, m_sig, I16_MIN, I16_MAX)]
+
+    # the constants, read-only (the fused World reads them once)
+    @property
+    def gyro_gain(self) -> float:
+        """Gyro z digits per rad/s of yaw rate (with the scale error)."""
+        return self._gyro_gain
+
+    @property
+    def accel_gain(self) -> float:
+        """Accelerometer digits per m/s²."""
+        return self._acc_gain
+
+    @property
+    def mag_field_xy(self) -> tuple[float, float]:
+        """The geomagnetic field's x and y in the world frame, magnetometer digits."""
+        return self._mag_x, self._mag_y
 
     def sample(self, omega: float, accel_x: float, accel_y: float, cos_th: float, sin_th: float,
                fpre: list, fk: int, ipre: list, ik: int, gyro: list, accel: list, mag: list) -> None:

@@ -1,6 +1,6 @@
 """DC gearmotor, H-bridge driver and battery: duty → current → torque at the wheel shaft.
 
-Constants come from the published figures at the rated voltage (``MotorSpec``,
+Constants come from the published figures at the rated voltage (``MotorParams``,
 default Pololu 10:1 Micro Metal Gearmotor HPCB 6 V) and are referred to the gearbox
 output (the wheel shaft), SI throughout; ``docs/device-models.md`` derives them.
 The electrical time constant (L/R ≈ tens of µs) is far below the control period,
@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import math
 
+from device_models.errors import ModelError
 from device_models.frames import DUTY_MAX
-from hil.scenario import BatterySpec, MotorSpec
+from device_models.params import BatteryParams, MotorParams
 
 
 class MotorConstants:
@@ -29,10 +30,10 @@ class MotorConstants:
 
     __slots__ = ("resistance_ohm", "k_e", "k_t", "friction_nm", "inertia_kgm2", "current_limit_a")
 
-    def __init__(self, spec: MotorSpec) -> None:
+    def __init__(self, spec: MotorParams) -> None:
         if spec.free_current_a >= spec.stall_current_a:
-            raise ValueError("motor free current must be below the stall current")
-        omega_free = spec.free_speed_rpm * 2.0 * math.pi / 60.0
+            raise ModelError("motor free current must be below the stall current")
+        omega_free = spec.free_speed_rad_s
         self.resistance_ohm = spec.rated_voltage_v / spec.stall_current_a
         self.k_e = (spec.rated_voltage_v - self.resistance_ohm * spec.free_current_a) / omega_free
         self.k_t = spec.stall_torque_nm / (spec.stall_current_a - spec.free_current_a)
@@ -91,10 +92,18 @@ class Battery:
 
     __slots__ = ("_voc", "_rint", "voltage_v")
 
-    def __init__(self, spec: BatterySpec) -> None:
+    def __init__(self, spec: BatteryParams) -> None:
         self._voc = spec.voltage_v
         self._rint = spec.internal_resistance_ohm
         self.voltage_v = spec.voltage_v
+
+    @property
+    def open_circuit_v(self) -> float:
+        return self._voc
+
+    @property
+    def internal_resistance_ohm(self) -> float:
+        return self._rint
 
     def update(self, supply_current_a: float) -> float:
         """Terminal voltage for the current the bridges draw (A); never below zero."""

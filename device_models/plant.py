@@ -4,16 +4,23 @@ A plant has a ``state`` (:class:`PlantState`, what the sensors and the ground tr
 ``place(x, y, θ)`` (the robot carried to a pose, at rest; wheel angles and gear play run on)
 and ``step(duty_left, duty_right, brake)`` (one period; duties already clamped to ±DUTY_MAX).
 :class:`ComponentPlant` is the Python plant as calls into its components;
-``fmu_plant.FmuPlant`` is an FMU behind the same contract. ``composed.ComposedWorld``
-puts the sensors around either; ``world.World`` fuses the Python plant and the sensors.
+``fmu_plant.FmuPlant`` is an FMU behind the same contract. ``world.World`` puts the
+sensors around either; ``world_fused.FusedWorld`` fuses the Python plant and the sensors.
 """
 
 from __future__ import annotations
 
+import math
+
 from device_models.chassis import Chassis
 from device_models.motor import Battery, Motor, MotorConstants
-from device_models.world import _substeps
-from hil.scenario import Scenario
+from device_models.params import PlantParams
+
+
+def substeps(mc: MotorConstants, dt: float) -> int:
+    """Substeps keeping the explicit back-EMF damping of a free rotor well-damped: ``h·k_t k_e/(R J_m) ≤ 0.5``."""
+    rate = mc.k_t * mc.k_e / (mc.resistance_ohm * mc.inertia_kgm2)
+    return max(1, math.ceil(dt * rate / 0.5))
 
 
 class PlantState:
@@ -37,14 +44,13 @@ class PlantState:
 class ComponentPlant:
     """Battery, two motors and the chassis, one call each per substep (``substeps`` per period)."""
 
-    def __init__(self, scenario: Scenario) -> None:
-        plant = scenario.plant
-        self.dt = 1.0 / scenario.run.control_rate_hz
+    def __init__(self, plant: PlantParams, dt: float) -> None:
+        self.dt = dt
         mc = MotorConstants(plant.motor)
         self.battery = Battery(plant.battery)
         self.motor_left, self.motor_right = Motor(mc), Motor(mc)
-        self.chassis = Chassis(plant, scenario.robot, mc)
-        self.substeps = _substeps(mc, self.dt)
+        self.chassis = Chassis(plant, mc)
+        self.substeps = substeps(mc, self.dt)
         self.state = PlantState()
 
     def place(self, x: float, y: float, theta: float) -> None:

@@ -11,7 +11,7 @@ conducts and its pull-up holds the voltage high: thesis 2.1); over white it is
 per-sensor gain ``g_i ~ 1 + gain_spread·N(0,1)``, inverse-square fall of the reflected
 light with the height ``h``; both shifted by a per-sensor offset
 ``offset_spread·N(0,1)`` and lowered by ambient light. The bar height changes with the
-offset (``height_per_offset_mm``), which rescales the contrast and widens the
+offset (``height_per_offset``), which rescales the contrast and widens the
 footprint (``ρ ∝ h``): hence calibration after moving the bar.
 
 ``C(|d|)`` is precomputed once per run as a 1 µm table, so a reading is a table read.
@@ -24,10 +24,11 @@ from math import floor
 
 import numpy as np
 
+from device_models.errors import ModelError
 from device_models.frames import ADC_MAX
-from hil.scenario import ReflectanceSpec, RobotSpec
+from device_models.params import ReflectanceParams, RobotParams
 
-REFERENCE_OFFSET_MM = 125.0  # offset at which the bar sits at ``height_mm``
+REFERENCE_OFFSET_M = 0.125  # offset at which the bar sits at ``height_m``
 TABLE_STEP_M = 1e-6
 
 
@@ -52,11 +53,11 @@ def coverage_table(line_width: float, radius: float, step: float = TABLE_STEP_M)
     return np.maximum(line_coverage(np.arange(n) * step, line_width, radius), 0.0).tolist()
 
 
-def sensor_height_mm(spec: ReflectanceSpec, offset_mm: float) -> float:
+def sensor_height_m(spec: ReflectanceParams, offset_m: float) -> float:
     """Bar height above the floor at an offset (the rail is not quite parallel to the floor)."""
-    h = spec.height_mm + spec.height_per_offset_mm * (offset_mm - REFERENCE_OFFSET_MM)
+    h = spec.height_m + spec.height_per_offset * (offset_m - REFERENCE_OFFSET_M)
     if h <= 0.0:
-        raise ValueError(f"sensor height {h:g} mm at offset {offset_mm:g} mm is not above the floor")
+        raise ModelError(f"sensor height {h * 1e3:g} mm at offset {offset_m * 1e3:g} mm is not above the floor")
     return h
 
 
@@ -66,16 +67,16 @@ class ReflectanceArray:
     __slots__ = ("n", "lateral_offsets_m", "reach_m", "white_level", "black_level",
                  "float_channels", "int_channels", "_delta", "_table", "_inv_step")
 
-    def __init__(self, spec: ReflectanceSpec, robot: RobotSpec, noise_counts: float, line_width_m: float,
-                 line_color: str, offset_mm: float, rng: np.random.Generator, dead_sensor: int | None = None):
+    def __init__(self, spec: ReflectanceParams, robot: RobotParams, noise_counts: float, line_width_m: float,
+                 line_color: str, offset_m: float, rng: np.random.Generator, dead_sensor: int | None = None):
         n = robot.sensor_count
         self.n = n
-        pitch = robot.sensor_pitch_mm / 1000.0
+        pitch = robot.sensor_pitch_m
         # index 0 is the rightmost sensor (body y < 0)
         self.lateral_offsets_m = [(i - 0.5 * (n - 1)) * pitch for i in range(n)]
-        h = sensor_height_mm(spec, offset_mm)
-        radius = spec.footprint_radius_mm / 1000.0 * h / spec.height_mm
-        contrast = (spec.height_mm / h) ** 2
+        h = sensor_height_m(spec, offset_m)
+        radius = spec.footprint_radius_m * h / spec.height_m
+        contrast = (spec.height_m / h) ** 2
         self._table = coverage_table(line_width_m, radius)
         self._inv_step = 1.0 / TABLE_STEP_M
         self.reach_m = (len(self._table) - 2) * TABLE_STEP_M  # C = 0 from here on
@@ -85,7 +86,7 @@ class ReflectanceArray:
         white = [b + (spec.white_counts - spec.black_counts) * float(g) * contrast for b, g in zip(black, gains)]
         if dead_sensor is not None:
             if not 0 <= dead_sensor < n:
-                raise ValueError(f"faults.dead_sensor {dead_sensor} is not a sensor index (0..{n - 1})")
+                raise ModelError(f"faults.dead_sensor {dead_sensor} is not a sensor index (0..{n - 1})")
             black[dead_sensor] = white[dead_sensor]  # stuck at white
         self.white_level, self.black_level = white, black  # noise-free counts over each surface
         line, bg = (black, white) if line_color == "black" else (white, black)
@@ -93,6 +94,22 @@ class ReflectanceArray:
         # noise channel i: the background reading bg_i + σ·z_i, as a float and pre-rounded
         self.float_channels = [(i, b, noise_counts) for i, b in enumerate(bg)]
         self.int_channels = [(i, b, noise_counts, 0, ADC_MAX) for i, b in enumerate(bg)]
+
+    # the constants, read-only (the fused World and the mapping bound read them)
+    @property
+    def coverage(self) -> list[float]:
+        """``C(i·TABLE_STEP_M)``, the line's cover of a footprint by distance (``coverage_table``)."""
+        return self._table
+
+    @property
+    def inv_step(self) -> float:
+        """1 / TABLE_STEP_M: a distance (m) times this is its index in ``coverage``."""
+        return self._inv_step
+
+    @property
+    def contrast(self) -> list[float]:
+        """Per sensor, line reading − background reading (noise-free counts)."""
+        return self._delta
 
     def read(self, lateral: list, fpre: list, fk: int, ipre: list, ik: int, out: list, background: bool) -> None:
         """Fill ``out`` with the counts for each sensor's distance to the line (m, ``inf`` = none).

@@ -18,6 +18,7 @@ import numpy as np
 from device_models.reflectance import ReflectanceArray
 from firmware_ref.config import FirmwareConfig
 from firmware_ref.line_position import LineSensor
+from hil.model_params import reflectance_params, robot_params
 
 DH_SEEDS = 12          # per-run spread draws of the Δh estimate
 DH_POSITIONS = 301     # line positions across the bar per draw and angle
@@ -88,10 +89,10 @@ def line_measurement_error(scenario, offset_mm: float, min_radius_m: float = mat
     h_est, h_err = [], []
     for seed in range(DH_SEEDS):
         rng = np.random.default_rng(10_000 + seed)
-        bar = ReflectanceArray(sensors, robot, sigma, track.line_width_mm / 1e3, track.line_color, offset_mm, rng,
-                               scenario.faults.dead_sensor)
+        bar = ReflectanceArray(reflectance_params(sensors), robot_params(robot), sigma, track.line_width_mm / 1e3,
+                               track.line_color, offset_mm / 1e3, rng, scenario.faults.dead_sensor)
         bg = np.array([b for _, b, _ in bar.float_channels])
-        delta, table = np.array(bar._delta), np.array(bar._table)
+        delta, table = np.array(bar.contrast), np.array(bar.coverage)
         sensor = LineSensor(n, pitch, track.line_color, cfg.adc_max, cfg.line_threshold, cfg.max_line_sensors,
                             cfg.line_vertex_at)
         sensor.start_calibration()

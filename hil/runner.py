@@ -15,14 +15,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from device_models.errors import ModelError
 from device_models.frames import ActuatorFrame
 from device_models.track import Track
-from device_models.world import World
 from firmware_ref.config import FirmwareConfig
 from hil.course_progress import STOP_REASONS, CourseProgress
 from hil.errors import HilError
 from hil.evaluation import bar_half_width_m
-from hil.plant import make_world
+from hil.plant import RigWorld, make_world
 from hil.scenario_loader import LoadedScenario
 from hil.targets import FirmwareIdentity, Target, make_target
 from hil.targets.base import TargetError
@@ -166,6 +166,8 @@ def execute(plan: RunPlan, track: Track | None = None, target: Target | None = N
         except KeyboardInterrupt:
             interrupted = True
             laps.append(_cut_short(phase, "interrupted", lap_start, world, course, track))
+        except ModelError as err:  # a device model that failed mid-run (a plant FMU's step)
+            raise HilError(str(err)) from None
         except TargetError as err:
             target_error = str(err)
             if not laps or laps[-1].phase != phase:
@@ -179,7 +181,7 @@ def execute(plan: RunPlan, track: Track | None = None, target: Target | None = N
                       target.link_events(), target.link_summary())
 
 
-def _course(track: Track, world: World, scenario, offset_mm: float) -> CourseProgress:
+def _course(track: Track, world: RigWorld, scenario, offset_mm: float) -> CourseProgress:
     """The judge of one lap: the bar is on a line within the off-line limit and under the bar."""
     lock = min(scenario.run.off_line_limit_mm / 1000.0, bar_half_width_m(scenario))
     lap_end = track.length_m - (0.0 if track.closed else LAP_END_TOLERANCE_M)
@@ -187,14 +189,14 @@ def _course(track: Track, world: World, scenario, offset_mm: float) -> CoursePro
                           dt_s=1.0 / scenario.run.control_rate_hz, lap_end_m=lap_end)
 
 
-def _cut_short(phase: str, reason: str, lap_start: float, world: World, course: CourseProgress | None,
+def _cut_short(phase: str, reason: str, lap_start: float, world: RigWorld, course: CourseProgress | None,
                track: Track) -> LapResult:
     """A lap (or the calibration) ended by Ctrl-C or a failed target, with the markers it had passed."""
     passed = course.markers_passed if course is not None and phase != "calibrate" else 0
     return LapResult(phase, False, reason, lap_start, world.truth.t_s, 0, passed, len(track.markers_s))
 
 
-def _calibrate(world: World, target: Target, recorder: TraceRecorder, start, scenario) -> None:
+def _calibrate(world: RigWorld, target: Target, recorder: TraceRecorder, start, scenario) -> None:
     """Robot at rest over the bare background: λ of eq. 2.3 and the gyro bias."""
     world.reset(*start)
     world.surface_override = "background"
@@ -211,7 +213,7 @@ def _calibrate(world: World, target: Target, recorder: TraceRecorder, start, sce
     world.surface_override = None
 
 
-def _drive_lap(phase: str, world: World, target: Target, recorder: TraceRecorder, scenario,
+def _drive_lap(phase: str, world: RigWorld, target: Target, recorder: TraceRecorder, scenario,
                course: CourseProgress) -> LapResult:
     """Drive one lap in lockstep until the course judge ends it or a stop condition fires."""
     run = scenario.run

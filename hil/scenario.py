@@ -586,11 +586,12 @@ MIN_HEIGHT_MM = 0.1
 
 
 def plant_substeps(motor: MotorSpec, control_rate_hz: float) -> int:
-    """Plant substeps per control period of the Python plant (``device_models.world``)."""
+    """Plant substeps per control period of the Python plant (``device_models.plant.substeps``)."""
     from device_models.motor import MotorConstants
-    from device_models.world import _substeps
+    from device_models.plant import substeps
+    from hil.model_params import motor_params
 
-    return _substeps(MotorConstants(motor), 1.0 / control_rate_hz)
+    return substeps(MotorConstants(motor_params(motor)), 1.0 / control_rate_hz)
 
 
 _count_text = limits.count_text

@@ -520,13 +520,14 @@ def test_controller_instances_are_independent(lib):
 def recorded_frames(n_cal: int = 200):
     """Frames of a reference closed-loop run on the short course: calibration, then the mapping
     lap (cached: the callers only read them)."""
-    from device_models.world import World
+    from device_models.world_fused import FusedWorld
     from firmware_ref.firmware_fused import FusedFirmware
+    from hil.model_params import world_params
     from hil.runner import robot_start_pose
 
     loaded = load_scenario(SHORT)
     sc, off = loaded.scenario, loaded.scenario.robot.offsets_mm[0]
-    world = World(sc, loaded.track, off, np.random.default_rng(1))
+    world = FusedWorld(world_params(sc), loaded.track, off / 1000.0, np.random.default_rng(1))
     config = FirmwareConfig.from_scenario(sc, off)
     fw = FusedFirmware(config)
     world.reset(*robot_start_pose(loaded.track, off / 1e3))

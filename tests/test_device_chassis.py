@@ -6,6 +6,7 @@ import pytest
 
 from device_models.chassis import Chassis, G
 from device_models.motor import MotorConstants
+from hil.model_params import motor_params, plant_params
 from hil.scenario import PlantSpec, RobotSpec, TyreSpec
 
 DT = 1e-3
@@ -14,7 +15,7 @@ ROBOT = RobotSpec()
 
 def make(**plant) -> Chassis:
     spec = PlantSpec(**plant)
-    return Chassis(spec, ROBOT, MotorConstants(spec.motor))
+    return Chassis(plant_params(spec, ROBOT), MotorConstants(motor_params(spec.motor)))
 
 
 def run(ch: Chassis, tau_l: float, tau_r: float, steps: int) -> None:
@@ -30,7 +31,7 @@ def test_straight_acceleration_matches_newton():
     r = ROBOT.wheel_diameter_mm / 2000
     spec = PlantSpec()
     rim = (spec.motor.rotor_inertia_kgm2 * 100 + spec.wheel_inertia_kgm2) / r**2
-    force = 2 * (0.01 - MotorConstants(spec.motor).friction_nm) / r
+    force = 2 * (0.01 - MotorConstants(motor_params(spec.motor)).friction_nm) / r
     assert (ch.v - v0) / 0.1 == pytest.approx(force / (spec.mass_kg + 2 * rim), rel=1e-6)
     assert ch.y == 0.0 and ch.theta == 0.0 and not ch.sliding
 

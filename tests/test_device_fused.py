@@ -6,10 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from device_models.composed import ComposedWorld
 from device_models.frames import ActuatorFrame
 from device_models.track import build_track
 from device_models.world import World
+from device_models.world_fused import FusedWorld
+from hil.model_params import world_params
 from hil.scenario import Scenario, TrackSpec
 from hil.scenario_loader import load_scenario
 
@@ -50,8 +51,8 @@ def commands(rng: np.random.Generator, steps: int):
 
 
 def run_both(scenario, track, steps=2400, seed=3, offset_mm=125.0):
-    fused = World(scenario, track, offset_mm, np.random.default_rng(seed))
-    composed = ComposedWorld(scenario, track, offset_mm, np.random.default_rng(seed))
+    fused = FusedWorld(world_params(scenario), track, offset_mm / 1000.0, np.random.default_rng(seed))
+    composed = World(world_params(scenario), track, offset_mm / 1000.0, np.random.default_rng(seed))
     assert same(state(fused), state(composed))
     rng = np.random.default_rng(seed)
     for k, make in enumerate(commands(rng, steps)):
@@ -99,4 +100,5 @@ def test_plant_variants_bit_identical(sections):
 def test_substeps_are_exercised():
     scenario = Scenario(name="t", track=TrackSpec(segments=[{"straight": {"length_mm": 500}}]),
                         run={"control_rate_hz": 200.0}, plant={"motor": {"rotor_inertia_kgm2": 1e-9}})
-    assert World(scenario, build_track(scenario.track, HERE), 125.0, np.random.default_rng(0)).substeps > 1
+    world = FusedWorld(world_params(scenario), build_track(scenario.track, HERE), 0.125, np.random.default_rng(0))
+    assert world.substeps > 1

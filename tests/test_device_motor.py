@@ -5,10 +5,11 @@ import math
 import pytest
 
 from device_models.motor import Battery, Motor, MotorConstants
+from hil.model_params import battery_params, motor_params
 from hil.scenario import BatterySpec, MotorSpec
 
 SPEC = MotorSpec()  # Pololu 10:1 HPCB 6 V: 3000 rpm, 0.07 A free; 0.0155 N·m, 1.5 A stall at 6 V
-MC = MotorConstants(SPEC)
+MC = MotorConstants(motor_params(SPEC))
 OMEGA_FREE = SPEC.free_speed_rpm * 2 * math.pi / 60
 
 
@@ -50,7 +51,7 @@ def test_brake_opposes_motion_and_coast_is_open():
 
 
 def test_battery_sags_with_the_drawn_current():
-    b = Battery(BatterySpec(voltage_v=7.4, internal_resistance_ohm=0.2))
+    b = Battery(battery_params(BatterySpec(voltage_v=7.4, internal_resistance_ohm=0.2)))
     assert b.update(2.0) == pytest.approx(7.0)
     assert b.update(-1.0) == pytest.approx(7.6)  # regeneration lifts it
     assert b.update(100.0) == 0.0

@@ -10,16 +10,17 @@ from device_models.reflectance import (
     coverage_table,
     disc_fraction_below,
     line_coverage,
-    sensor_height_mm,
+    sensor_height_m,
 )
+from hil.model_params import reflectance_params, robot_params
 from hil.scenario import ReflectanceSpec, RobotSpec
 
 W, R = 0.019, 0.003  # line width, footprint radius (m)
 
 
 def make(line_color="black", offset_mm=125.0, seed=1, dead=None, **spec) -> ReflectanceArray:
-    return ReflectanceArray(ReflectanceSpec(**spec), RobotSpec(), 8.0, W, line_color, offset_mm,
-                            np.random.default_rng(seed), dead)
+    return ReflectanceArray(reflectance_params(ReflectanceSpec(**spec)), robot_params(RobotSpec()), 8.0, W, line_color,
+                            offset_mm / 1000.0, np.random.default_rng(seed), dead)
 
 
 def counts(bar: ReflectanceArray, lateral, z=None):
@@ -90,8 +91,9 @@ def test_clipping_at_the_adc_range():
 
 def test_height_changes_contrast_and_footprint():
     spec = ReflectanceSpec()
-    assert sensor_height_mm(spec, 125.0) == spec.height_mm
-    assert sensor_height_mm(spec, 200.0) == pytest.approx(spec.height_mm + 75 * spec.height_per_offset_mm)
+    params = reflectance_params(spec)
+    assert sensor_height_m(params, 0.125) == spec.height_mm / 1000
+    assert sensor_height_m(params, 0.200) == pytest.approx((spec.height_mm + 75 * spec.height_per_offset_mm) / 1000)
     near, far = (make(offset_mm=o, gain_spread=0.0, offset_spread_counts=0.0) for o in (50.0, 200.0))
     assert near.white_level[0] < spec.white_counts < far.white_level[0]  # less light from higher up
     assert near.black_level[0] == far.black_level[0] == spec.black_counts

@@ -8,7 +8,8 @@ import pytest
 
 from device_models.frames import ADC_VREF_V, GYRO_DPS_PER_DIGIT, ActuatorFrame
 from device_models.track import build_track
-from device_models.world import World
+from device_models.world_fused import FusedWorld
+from hil.model_params import world_params
 from hil.scenario import FaultSpec, PlantSpec, Scenario, TrackSpec
 
 HERE = Path(__file__).parent
@@ -19,19 +20,19 @@ def straight(length_mm=2000.0, **track) -> TrackSpec:
     return TrackSpec(segments=[{"straight": {"length_mm": length_mm}}], **track)
 
 
-def world(track: TrackSpec | None = None, seed=1, offset_mm=125.0, **sections) -> World:
+def world(track: TrackSpec | None = None, seed=1, offset_mm=125.0, **sections) -> FusedWorld:
     sc = Scenario(name="t", track=track or straight(), **sections)
-    return World(sc, build_track(sc.track, HERE), offset_mm, np.random.default_rng(seed))
+    return FusedWorld(world_params(sc), build_track(sc.track, HERE), offset_mm / 1000.0, np.random.default_rng(seed))
 
 
-def drive(w: World, duty_l: int, duty_r: int, steps: int, brake=False) -> None:
+def drive(w: FusedWorld, duty_l: int, duty_r: int, steps: int, brake=False) -> None:
     cmd = ActuatorFrame(duty_l, duty_r, brake)
     for _ in range(steps):
         w.sense()
         w.actuate(cmd)
 
 
-def mean_adc(w: World, steps: int) -> np.ndarray:
+def mean_adc(w: FusedWorld, steps: int) -> np.ndarray:
     """Mean ADC counts over ``steps`` reads at rest (the frame is refilled in place: copy)."""
     return np.mean([list(w.sense().adc) for _ in range(steps)], axis=0)
 
@@ -236,7 +237,7 @@ def test_battery_adc_and_timestamp():
 
 
 # ------------------------------------------------------------------ streams and contract
-def record(w: World, steps=600) -> list:
+def record(w: FusedWorld, steps=600) -> list:
     frames = []
     for k in range(steps):
         frames.append(w.sense().copy())

@@ -1,4 +1,4 @@
-"""FusedFirmware driving the emulated robot (device_models.World) in closed loop.
+"""FusedFirmware driving the emulated robot (device_models.world_fused.FusedWorld) in closed loop.
 
 The loop is driven here directly (calibration, then laps), as the runner does, so
 the firmware is judged on its own: it must finish the lap with the bar centre
@@ -15,9 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from device_models.world import World
+from device_models.world_fused import FusedWorld
 from firmware_ref.config import FirmwareConfig
 from firmware_ref.firmware_fused import FusedFirmware
+from hil.model_params import world_params
 from hil.scenario import FirmwareSpec
 from hil.scenario_loader import load_scenario
 
@@ -33,7 +34,7 @@ def setup(name: str, offset_mm: float | None = None, **firmware):
     sc = sc.model_copy(update={"firmware": sc.firmware.model_copy(update={**tuned, **firmware})})
     offset = sc.robot.offsets_mm[0] if offset_mm is None else offset_mm
     track = loaded.track
-    world = World(sc, track, offset, np.random.default_rng(1))
+    world = FusedWorld(world_params(sc), track, offset / 1000.0, np.random.default_rng(1))
     fw = FusedFirmware(FirmwareConfig.from_scenario(sc, offset))
     x, y, th = track.start_pose()
     start = (x - offset / 1e3 * math.cos(th), y - offset / 1e3 * math.sin(th), th)

@@ -2,7 +2,7 @@
 specification (``firmware.ReferenceFirmware``, one equation per function): the same
 frames in, bit-identical commands, telemetry and maps out, in every mode and option.
 
-The frames come from the emulated robot in closed loop (``device_models.World``
+The frames come from the emulated robot in closed loop (``device_models.world_fused.FusedWorld``
 driven by the fused firmware), then are replayed into both firmwares with other
 settings: in a replay the commands no longer match the recorded world, which does
 not matter here — both firmwares see the same frames.
@@ -19,12 +19,13 @@ import numpy as np
 import pytest
 
 from device_models.frames import SensorFrame
-from device_models.world import World
+from device_models.world_fused import FusedWorld
 from firmware_ref.config import FirmwareConfig
 from firmware_ref.firmware import ReferenceFirmware
 from firmware_ref.firmware_fused import FirmwareHalted, FusedFirmware
 from firmware_ref.interface import Telemetry
 from firmware_ref.line_position import live_normaliser, normaliser
+from hil.model_params import world_params
 from hil.runner import robot_start_pose
 from hil.scenario_loader import load_scenario
 
@@ -72,7 +73,7 @@ def closed_loop(name: str, steps_per_lap: int, laps=("mapping", "fast")):
     sc, track = loaded.scenario, loaded.track
     offset = sc.robot.offsets_mm[0]
     config = FirmwareConfig.from_scenario(sc, offset)
-    world = World(sc, track, offset, np.random.default_rng(1))
+    world = FusedWorld(world_params(sc), track, offset / 1000.0, np.random.default_rng(1))
     start = robot_start_pose(track, offset / 1e3)
     fused, spec = FusedFirmware(config), ReferenceFirmware(config)
     frames, plan, k = [], [], 0

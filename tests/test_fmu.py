@@ -21,13 +21,14 @@ from fmpy import read_model_description, supported_platforms
 from fmpy.validation import validate_fmu
 from test_device_fused import commands, same, state
 
-from device_models.composed import ComposedWorld
 from device_models.fmu_plant import FmuPlant
 from device_models.frames import ActuatorFrame
 from device_models.track import build_track
 from device_models.world import World
+from device_models.world_fused import FusedWorld
 from hil.api import run_plan
 from hil.commands.fmu import build_fmu
+from hil.model_params import fmu_params, world_params
 from hil.plant import with_plant
 from hil.runner import expand_runs
 from hil.scenario import FmuSpec, Scenario, TrackSpec
@@ -53,15 +54,17 @@ def reference_fmu(tmp_path_factory) -> Path:
     return build_reference(tmp_path_factory.getbasetemp())
 
 
-def fmu_world(scenario: Scenario, track, fmu: Path, seed: int, spec: FmuSpec | None = None) -> ComposedWorld:
-    plant = FmuPlant(fmu, spec or FmuSpec(path=str(fmu)), scenario.plant, scenario.robot,
-                     1.0 / scenario.run.control_rate_hz, fmu.name)
-    return ComposedWorld(scenario, track, 125.0, np.random.default_rng(seed), plant=plant)
+def fmu_world(scenario: Scenario, track, fmu: Path, seed: int, spec: FmuSpec | None = None) -> World:
+    params = world_params(scenario)
+    plant = FmuPlant(fmu_params(spec or FmuSpec(path=str(fmu)), scenario.plant, scenario.robot, str(fmu), fmu.name),
+                     params.dt_s)
+    return World(params, track, 0.125, np.random.default_rng(seed), plant=plant)
 
 
-def run_both(scenario: Scenario, track, fmu: Path, steps: int, seed: int = 3) -> ComposedWorld:
-    """test_device_fused's command sequence (reversals, brake, coast, a reset) on World and on the FMU world."""
-    python, other = World(scenario, track, 125.0, np.random.default_rng(seed)), fmu_world(scenario, track, fmu, seed)
+def run_both(scenario: Scenario, track, fmu: Path, steps: int, seed: int = 3) -> World:
+    """test_device_fused's command sequence (reversals, brake, coast, a reset) on FusedWorld and on the FMU world."""
+    python = FusedWorld(world_params(scenario), track, 0.125, np.random.default_rng(seed))
+    other = fmu_world(scenario, track, fmu, seed)
     assert same(state(python), state(other))
     for k, make in enumerate(commands(np.random.default_rng(seed), steps)):
         if k == 1700:  # carried back near the start: the FMU is reset, the carried state and angles run on
