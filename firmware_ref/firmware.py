@@ -92,12 +92,13 @@ class ReferenceBase(Firmware):
     stop past the map's end). Every mode starts from rest at its first step."""
 
     version = PACKAGE_VERSION
+    config: FirmwareConfig
 
     def __init__(self, config: FirmwareConfig | None = None) -> None:
         self.reset(config or FirmwareConfig())
 
     @property
-    def build_id(self) -> str:
+    def build_id(self) -> str:  # type: ignore[override]  # the contract's attribute, computed from the config
         return f"{self.version}+{self.config.digest()}"
 
 

@@ -79,6 +79,17 @@ class MapStore:
 
     __slots__ = ("capacity", "n", "t_us", "rx", "ry", "rth", "rs", "rk", "lx", "ly", "ls", "lk", "found", "full",
                  "thinned")
+    t_us: array[int]
+    rx: array[float]
+    ry: array[float]
+    rth: array[float]
+    rs: array[float]
+    rk: array[float]
+    lx: array[float]
+    ly: array[float]
+    ls: array[float]
+    lk: array[float]
+    found: array[int]
 
     def __init__(self, capacity: int) -> None:
         self.capacity = capacity
@@ -116,7 +127,9 @@ class MapStore:
                 ds_a, ds_b = s[a] - s[a - 1], s[b] - s[a]
                 length = ds_a + ds_b
                 column[j] = (column[a] * ds_a + column[b] * ds_b) / length if length > 0.0 else 0.0
-        for column in (self.t_us, self.rx, self.ry, self.rth, self.rs, self.lx, self.ly, self.ls, self.found):
+        columns: tuple[array, ...] = (self.t_us, self.rx, self.ry, self.rth, self.rs, self.lx, self.ly, self.ls,
+                                      self.found)
+        for column in columns:
             column[:(n + 1) // 2] = column[0:n:2]
         self.n = (n + 1) // 2
         self.thinned += 1
