@@ -7,8 +7,9 @@ wheel diameters and base where the scenario gives them, else the robot's nominal
 ones, for the Python plant and the FMU's parameters alike.
 
 The models raise ``device_models.errors.ModelError`` (a ``ValueError``); where the rig
-builds or runs them (``hil.plant.make_world``, ``hil.runner.execute``) :func:`model_errors`
-turns it into a :class:`HilError`, one line for the user.
+builds them (``hil.plant.make_world``) :func:`model_errors` turns it into a
+:class:`HilError`, one line for the user (``hil.runner.execute`` does the same for a
+plant FMU that fails mid-run).
 """
 
 from __future__ import annotations
