@@ -1,8 +1,8 @@
-"""Cost of one ReferenceFirmware.step in CPython, on frames recorded in closed loop.
+"""Cost of one FusedFirmware.step in CPython, on frames recorded in closed loop.
 
     .venv/bin/python benchmarks/bench_firmware_step.py [SCENARIO] [--repeat N]
 
-First the emulated robot (``device_models.World``) runs the scenario's first offset
+First the emulated robot (``device_models.world_fused.FusedWorld``) runs the scenario's first offset
 with the reference firmware in closed loop — calibration, a mapping lap, a fast lap,
 as the runner does — and every ``SensorFrame`` is copied. Then the firmware alone is
 timed on a replay of those frames (its commands now differ from the recorded world,
@@ -20,7 +20,7 @@ shared):
   L1 caches, which makes the step about twice as slow as the warm replay: this is
   the figure that counts against the 20 µs budget.
 
-``ComposedFirmware`` (the readable one-equation-per-function specification the step
+``ReferenceFirmware`` (the readable one-equation-per-function specification the step
 is tested against) is timed the same way for comparison, with the machine reference
 loop of ``bench_world_step.py`` so that figures from different moments compare.
 """
@@ -39,10 +39,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from device_models.frames import ActuatorFrame, SensorFrame  # noqa: E402
-from device_models.world import World  # noqa: E402
-from firmware_ref.composed import ComposedFirmware  # noqa: E402
+from device_models.world_fused import FusedWorld  # noqa: E402
 from firmware_ref.config import FirmwareConfig  # noqa: E402
 from firmware_ref.firmware import ReferenceFirmware  # noqa: E402
+from firmware_ref.firmware_fused import FusedFirmware  # noqa: E402
+from hil.model_params import world_params  # noqa: E402
 from hil.runner import robot_start_pose  # noqa: E402
 from hil.scenario_loader import load_scenario  # noqa: E402
 
@@ -61,7 +62,7 @@ class Recording:
         self.start = robot_start_pose(track, self.offset_mm / 1e3)
         self.frames: dict[str, list[SensorFrame]] = {}
         self.commands: dict[str, list[tuple[int, int, bool]]] = {}
-        fw = ReferenceFirmware(self.config)
+        fw = FusedFirmware(self.config)
         world = self.world()
         max_steps = int(sc.run.time_limit_s * sc.run.control_rate_hz)
         limit = sc.run.off_line_limit_mm / 1e3
@@ -80,15 +81,16 @@ class Recording:
                     break
             fw.set_mode("idle")
 
-    def world(self) -> World:
+    def world(self) -> FusedWorld:
         sc = self.loaded.scenario
-        return World(sc, self.loaded.track, self.offset_mm, np.random.default_rng(self.seed))
+        return FusedWorld(world_params(sc), self.loaded.track, self.offset_mm / 1000.0,
+                          np.random.default_rng(self.seed))
 
-    def _begin(self, world: World, phase: str) -> None:
+    def _begin(self, world: FusedWorld, phase: str) -> None:
         world.reset(*self.start)
         world.surface_override = "background" if phase == "calibrate" else None
 
-    def replay_world(self, world: World, phase: str):
+    def replay_world(self, world: FusedWorld, phase: str):
         """Drive ``world`` through ``phase`` with the recorded commands; yields once per step
         (between ``actuate`` and the next ``sense``)."""
         self._begin(world, phase)
@@ -180,7 +182,7 @@ def main() -> None:
     sizes = ", ".join(f"{len(rec.frames[p])} {p}" for p in ("calibrate", *LAPS))
     print(f"{loaded.scenario.name}, l = {rec.offset_mm:g} mm: frames recorded in closed loop ({sizes}); "
           f"µs per step, best / median of {args.repeat}")
-    for cls in (ReferenceFirmware, ComposedFirmware):
+    for cls in (FusedFirmware, ReferenceFirmware):
         alone = {lap: time_alone(cls, rec, lap, args.repeat) for lap in (*LAPS, "idle")}
         between = time_between_world_steps(cls, rec, args.repeat)
         print(f"  {cls.__name__}")
