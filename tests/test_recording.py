@@ -141,8 +141,9 @@ def test_recording_holds_every_stream_with_one_row_per_step(tmp_path):
     assert rows["/world/robot"] == math.ceil(n / POSE_DECIMATION)
     assert rows["/world/robot/sensors"] == math.ceil(n / POSE_DECIMATION)
     assert rows["/plots/mapping"] == ev.map_s.size
-    assert rows["/plots/profile/v_planned_mps"] == ev.profile["s"].size
-    assert rows["/plots/speed/v_planned_mps"] == np.count_nonzero(outcome.trace.lap("fast"))
+    fast = np.count_nonzero(outcome.trace.lap("fast"))
+    assert rows["/plots/profile/v_planned_mps"] == ev.profile["s"].size + fast  # the plan, and at progress
+    assert rows["/plots/speed/v_planned_mps"] == fast
     static = {c.entity_path for c in chunks if c.is_static}
     assert {"/world", "/world/track/centreline", "/world/track/markers", "/world/map/mapped_line",
             "/world/path/wheel_axis", "/world/path/sensor_bar", "/world/robot/outline", "/verdicts"} <= static
@@ -161,8 +162,8 @@ def test_scalar_values_and_times_round_trip(tmp_path):
     scalars = batch.column(next(i for i, name in enumerate(names) if name.endswith("Scalars:scalars")))
     values = np.array(scalars.to_pylist())
     assert values.shape == (len(outcome.trace), 2)
-    assert np.allclose(values[:, 0], outcome.trace.telemetry["h_m"])
-    assert np.allclose(values[:, 1], outcome.trace.truth["bar_lateral_m"])
+    assert np.allclose(values[:, 0], 1e3 * outcome.trace.telemetry["h_m"])  # mm, one sign for both
+    assert np.allclose(values[:, 1], -1e3 * outcome.trace.truth["bar_lateral_m"])
     assert np.array_equal(batch.column(names.index("step")).to_numpy(), outcome.trace.step)
     sim_time = batch.column(names.index("sim_time")).cast("int64").to_numpy()
     assert np.allclose(sim_time * 1e-9, outcome.trace.truth["t_s"])
@@ -214,8 +215,9 @@ def test_verdict_table_is_in_the_text_document(tmp_path):
     path = write_recording(outcome, ev, VERDICTS, tmp_path / "run.rrd")
     chunk = next(c for c in _chunks(path) if c.entity_path == "/verdicts")
     text = str(chunk.to_record_batch().to_pylist())
-    assert "stays_on_line" in text and "**FAIL**" in text and "mapping_error_mean_mm" in text
-    assert "| settling_mm |  | ≤ 500 mm | n/a |" in text and "the track has no right angle" in text
+    assert "stays_on_line" in text and "**✘ FAIL**" in text and "mapping_error_mean_mm" in text
+    assert "| n/a | right_angle_oscillation.settling_mm |  | ≤ 500 mm |" in text
+    assert "the track has no right angle" in text
 
 
 def _rerun_cli() -> str | None:
@@ -254,3 +256,102 @@ def test_real_short_run_end_to_end(tmp_path):
     rows = _rows(_chunks(path))
     assert rows["/plots/adc"] == rows["/plots/line"] == len(outcome.trace) > 0
     assert rows["/world/robot"] == math.ceil(len(outcome.trace) / POSE_DECIMATION)
+
+
+# --------------------------------------------------------------------------- what a person sees (issue 19)
+def _failing(outcome):
+    """The synthetic run with its fast lap stopped off the line at its last step."""
+    fast = outcome.laps[1]
+    fast.completed, fast.stop_reason = False, "off_line"
+    fast.t_end_s = float(outcome.trace.truth["t_s"][-1])
+    stop = Verdict("lap_completed", "laps", False, 1.0, 2.0, "lap", 3.5, fast.t_end_s, comparator="eq",
+                   detail="the fast lap stopped: off line")
+    return outcome, [*VERDICTS, stop]
+
+
+def _text(chunks, entity: str) -> str:
+    return str(next(c for c in chunks if c.entity_path == entity).to_record_batch().to_pylist())
+
+
+def _blueprint(path: Path) -> dict[str, dict[str, str]]:
+    """Blueprint entity → {component: its values as text} (times as raw integers)."""
+    reader = RrdReader(path)
+    [entry] = reader.blueprints()
+    out: dict[str, dict[str, str]] = {}
+    for c in reader.stream(store=entry).to_chunks():
+        batch = c.to_record_batch()
+        out.setdefault(c.entity_path, {}).update(
+            {n: str(batch.column(i).to_pylist()) for i, n in enumerate(batch.schema.names) if ":" in n})
+    return out
+
+
+def test_verdicts_are_headed_by_pass_or_fail_with_the_failures_first(tmp_path):
+    outcome, ev = synthetic_outcome(200, 100)
+    passed = [v for v in VERDICTS if not v.failed]
+    text = _text(_chunks(write_recording(outcome, ev, passed, tmp_path / "pass.rrd")), "/verdicts")
+    assert "# ✔ PASS — 1 of 1 specs passed" in text and "FAIL" not in text
+    outcome, verdicts = _failing(outcome)
+    text = _text(_chunks(write_recording(outcome, ev, verdicts, tmp_path / "fail.rrd")), "/verdicts")
+    assert "# ✘ FAIL — 2 of 3 specs failed" in text
+    assert "**✘ fast lap stopped: off line at s = " in text
+    rows = [line for line in text.split("\\n") if line.startswith("| ")][1:]  # the verdict table, header dropped
+    results = [row.split("|")[1].strip() for row in rows if row.split("|")[1].strip() in ("**✘ FAIL**", "PASS", "n/a")]
+    assert results == ["**✘ FAIL**", "**✘ FAIL**", "PASS", "n/a"]  # failures first, n/a last
+
+
+def test_a_failing_run_marks_where_its_lap_stopped_on_the_map_and_the_timeline(tmp_path):
+    outcome, ev = synthetic_outcome(300, 200)
+    chunks = _chunks(write_recording(outcome, ev, VERDICTS, tmp_path / "pass.rrd"))
+    entities = {c.entity_path for c in chunks}
+    # the stays_on_line failure of VERDICTS points to s = 0.175 m, t = 0.5 s
+    assert {"/world/failures", "/events", "/plots/line/failure"} <= entities
+    outcome, ev = synthetic_outcome(300, 200)
+    passed = [v for v in VERDICTS if not v.failed]
+    assert not {"/world/failures", "/events"} & {c.entity_path for c in _chunks(
+        write_recording(outcome, ev, passed, tmp_path / "clean.rrd"))}
+
+    outcome, verdicts = _failing(outcome)
+    path = write_recording(outcome, ev, verdicts, tmp_path / "fail.rrd")
+    chunks = _chunks(path)
+    assert "fast lap: off line" in _text(chunks, "/world/failures")
+    events = next(c for c in chunks if c.entity_path == "/events")
+    assert {"sim_time", "step"} <= set(events.timeline_names) and events.num_rows == 2  # the lap, the spec
+    assert "ERROR" in str(events.to_record_batch().to_pylist())
+    rows = _rows(chunks)
+    assert rows["/plots/line/failure"] == rows["/plots/speed/failure"] == 2
+    time_panel = _blueprint(path)["/time_panel"]
+    assert "'max': 500000000" in time_panel["TimePanelBlueprint:time_selection"]  # up to the first failure, 0.5 s
+
+
+def test_planned_profile_is_on_the_measured_speeds_timeline(tmp_path):
+    outcome, ev = synthetic_outcome(300, 200)
+    chunks = _chunks(write_recording(outcome, ev, VERDICTS, tmp_path / "run.rrd"))
+    planned = [set(c.timeline_names) for c in chunks if c.entity_path == "/plots/profile/v_planned_mps"
+               and not c.is_static]
+    measured = next(set(c.timeline_names) for c in chunks if c.entity_path == "/plots/profile/v_measured_mps"
+                    and not c.is_static)
+    assert measured == {"sim_time", "step", "arc_length_mm"}
+    assert {"arc_length_mm"} in planned and {"sim_time", "step"} in planned  # both curves on either timeline
+
+
+def test_lengths_are_plotted_in_mm_and_the_legends_do_not_cover_the_plots(tmp_path):
+    outcome, ev = synthetic_outcome(300, 200)
+    path = write_recording(outcome, ev, VERDICTS, tmp_path / "run.rrd")
+    chunk = next(c for c in _chunks(path) if c.entity_path == "/plots/mapping" and not c.is_static)
+    batch = chunk.to_record_batch()
+    scalars = np.array(batch.column(next(i for i, n in enumerate(batch.schema.names)
+                                         if n.endswith("Scalars:scalars"))).to_pylist())
+    assert np.allclose(scalars[:, 0], 1e3 * ev.mapping_error)
+    bp = _blueprint(path)
+    views = {e: f for e, f in bp.items() if "TimeSeries" in f.get("ViewBlueprint:class_identifier", "")}
+    assert len(views) == 8
+    for entity, fields_ in views.items():
+        assert bp[f"{entity}/PlotLegend"]["PlotLegend:visible"] == "[[False]]", fields_  # names in the title
+    names = {f["ViewBlueprint:display_name"] for f in views.values()}
+    assert any("Line position, mm" in n for n in names) and any("Mapping error, mm" in n for n in names)
+    line = next(e for e, f in views.items() if "Line position" in f["ViewBlueprint:display_name"])
+    assert bp[f"{line}/ScalarAxis"]["ScalarAxis:range"] == "[[[-68.5, 68.5]]]"  # the bar's ends ± 5 mm
+    assert bp["/time_panel"]["TimePanelBlueprint:state"] == "[[2]]"  # collapsed: the play bar only
+    legend = _text(_chunks(path), "/world/legend")
+    for name in ("centreline", "firmware map", "wheel axis, mapping lap", "sensor bar, fast lap"):
+        assert name in legend

@@ -101,7 +101,7 @@ def test_the_recorded_signals_are_the_run(tmp_path):
     scalars = np.array(batch.column(next(i for i, n in enumerate(names) if n.endswith("Scalars:scalars"))).to_pylist())
     trace = report.outcome.trace
     assert scalars.shape == (len(trace), 2)
-    assert np.allclose(scalars[:, 0], trace.telemetry["h_m"])
+    assert np.allclose(scalars[:, 0], 1e3 * trace.telemetry["h_m"])  # mm
     assert np.array_equal(batch.column(names.index("step")).to_numpy(), trace.step)
 
 
@@ -133,7 +133,7 @@ def test_default_recording_goes_under_out_and_a_failing_run_records_its_fail(tmp
     assert rrds == ["out/short-fail/l125-s1.rrd"]
     chunk = next(c for c in _chunks(tmp_path / rrds[0]) if c.entity_path == "/verdicts")
     text = str(chunk.to_record_batch().to_pylist())
-    assert "**FAIL**" in text and "mapping_error" in text
+    assert "# ✘ FAIL" in text and "**✘ FAIL**" in text and "mapping_error" in text
 
 
 def test_no_rerun_writes_no_recording(tmp_path, monkeypatch, capsys):
