@@ -22,6 +22,7 @@ SCENARIO_SUFFIXES = (".yaml", ".yml")
 DEFAULT_OUT = Path("out")
 PNG_HEAD = b"\x89PNG"
 APP_ID = "lf_hil_track"
+CURVATURE_SPAN = 1.0  # 1/m: the colour scale spans at least ±this, so a track of straights is not ±1e-6
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -94,13 +95,14 @@ def write_png(track: Track, name: str, path: Path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
     from matplotlib.colors import Normalize
+    from matplotlib.transforms import offset_copy
     from mpl_toolkits.axes_grid1 import make_axes_locatable
 
-    xy, k = track.xy, track.curvature[:-1]
+    xy, k = track.xy, np.asarray(track.curvature[:-1], float)
     span = np.ptp(xy, axis=0).max()
     fig, ax = plt.subplots(figsize=(10, 8), dpi=120)
-    limit = max(float(np.abs(k).max()), 1e-6)
-    lines = LineCollection(np.stack([xy[:-1], xy[1:]], axis=1), array=k, cmap="coolwarm",
+    limit = max(float(np.abs(k).max()), CURVATURE_SPAN)
+    lines = LineCollection(list(np.stack([xy[:-1], xy[1:]], axis=1)), array=k, cmap="coolwarm",
                            norm=Normalize(-limit, limit), linewidths=2.5, capstyle="round", zorder=2)
     ax.add_collection(lines)
     fig.colorbar(lines, cax=make_axes_locatable(ax).append_axes("right", size="3%", pad=0.15),
@@ -114,21 +116,35 @@ def write_png(track: Track, name: str, path: Path) -> None:
     if len(track.corners_s):
         cx, cy, _ = track.pose_at(track.corners_s)
         ax.plot(cx, cy, marker="X", markersize=11, color="tab:purple", linestyle="none", zorder=5,
-                label="right angle")
+                label="right angle (L: turns left, R: turns right)")
         for px, py, turn in zip(cx, cy, track.corner_turns):
             ax.annotate("L" if turn > 0 else "R", (px, py), textcoords="offset points", xytext=(7, 7),
                         color="tab:purple", fontsize=9, weight="bold")
     ax.set_aspect("equal")
     ax.autoscale_view()
     ax.margins(0.05)
+    _min_extent(ax, 0.25)
     ax.grid(True, alpha=0.3)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(_title(track, name))
-    ax.legend(loc="best", fontsize=8)
+    # under the axes, never over the course (it covered the goal of an open track)
+    below = offset_copy(ax.transAxes, fig=fig, y=-32, units="points")  # clear of the x label
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), bbox_transform=below, ncol=4, fontsize=8,
+              frameon=False)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, bbox_inches="tight")
     plt.close(fig)
+
+
+def _min_extent(ax, share: float) -> None:
+    """Widen the shorter axis to ``share`` of the longer one: a straight track is not a sliver."""
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    need = share * max(x1 - x0, y1 - y0)
+    if x1 - x0 < need:
+        ax.set_xlim((x0 + x1 - need) / 2, (x0 + x1 + need) / 2)
+    if y1 - y0 < need:
+        ax.set_ylim((y0 + y1 - need) / 2, (y0 + y1 + need) / 2)
 
 
 def _draw_markers(ax, track: Track, span: float) -> None:
@@ -155,7 +171,7 @@ def write_rrd(track: Track, name: str, path: Path) -> None:
     rec.save(path)
     rec.log("world", rr.Transform3D(mat3x3=np.diag([1.0, -1.0, 1.0])), static=True)
     k = track.curvature[:-1]
-    limit = max(float(np.abs(k).max()), 1e-6)
+    limit = max(float(np.abs(k).max()), CURVATURE_SPAN)
     colors = (matplotlib.colormaps["coolwarm"]((k / limit + 1.0) / 2.0)[:, :3] * 255).astype(np.uint8)
     rec.log("world/track/centreline", rr.LineStrips2D(np.stack([track.xy[:-1], track.xy[1:]], axis=1),
                                                       radii=track.line_width_m / 2.0, colors=colors), static=True)
