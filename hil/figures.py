@@ -15,9 +15,10 @@ def pyplot():
     return plt
 
 
-def save(fig, path: Path) -> Path:
-    """Lay ``fig`` out, write it to ``path`` at 110 dpi and free it."""
-    fig.tight_layout()
+def save(fig, path: Path, layout: bool = True) -> Path:
+    """Lay ``fig`` out (unless the caller did), write it to ``path`` at 110 dpi and free it."""
+    if layout:
+        fig.tight_layout()
     fig.savefig(path, dpi=110)
     pyplot().close(fig)
     return path

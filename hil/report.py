@@ -11,9 +11,12 @@ The per-run curves come from the compact traces of the results store (``hil.stor
 
 from __future__ import annotations
 
+import os
 import re
 from collections import defaultdict
 from dataclasses import dataclass, field
+from datetime import date
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -58,9 +61,9 @@ def firmware_series(runs: list[dict]) -> dict[str, list[Series]]:
         fw = run["firmware"]
         key = (run.get("target"), fw["name"], fw["version"], run.get("scenario_hash"))
         kind = str(run.get("target")).partition(":")[0]
-        series = groups[run["scenario"]].setdefault(key, Series(f"{fw['name']} {fw['version']} ({kind})"))
-        series.runs.append(run)
-    out = {}
+        one = groups[run["scenario"]].setdefault(key, Series(f"{fw['name']} {fw['version']} ({kind})"))
+        one.runs.append(run)
+    out: dict[str, list[Series]] = {}
     for scenario, by_key in groups.items():
         series = list(by_key.values())
         labels = [s.label for s in series]
@@ -87,12 +90,16 @@ def error_curve(run: dict, trace: dict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def velocity_curve(run: dict, trace: dict) -> tuple[np.ndarray, np.ndarray]:
-    """True speed (m/s) vs arc length along the lap (m): the fast lap, else the mapping lap."""
+    """True speed (m/s) vs the wheel-axis path length s_r from the lap start (m), the parameter the
+    profile is planned on: the fast lap, else the mapping lap."""
     phases = {lap["phase"] for lap in run["laps"]}
     sel = trace["phase"] == PHASE_IDS["fast" if "fast" in phases else "mapping"]
-    s, v = trace["progress_m"][sel].astype(float), trace["v_mps"][sel].astype(float)
-    order = np.argsort(s, kind="stable")
-    return s[order], v[order]
+    return rf.axis_path_length(trace, sel), trace["v_mps"][sel].astype(float)
+
+
+def planned_curve(run: dict, trace: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The planned velocity profile v(s_r) of a run (empty without a fast lap plan)."""
+    return trace["profile_s_m"].astype(float), trace["profile_v_mps"].astype(float)
 
 
 def path_curve(run: dict, trace: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -126,7 +133,8 @@ def plot_lap_times(series: list[Series], path: Path) -> Path | None:
         for phase, style in (("mapping", "o-"), ("fast", "s--")):
             if not any(lap["phase"] == phase for r in s.runs for lap in r["laps"]):
                 continue
-            runs = [{"offset_mm": r["offset_mm"], "laps": r["laps"], "completed": r.get("completed", True),
+            runs = [{"offset_mm": r["offset_mm"], "completed": True,  # judged by this phase's lap alone
+                     "laps": [lap for lap in r["laps"] if lap["phase"] == phase] or [{"completed": False}],
                      "metrics": {"t": next((lap["time_s"] for lap in r["laps"]
                                             if lap["phase"] == phase and lap["completed"]), None)}}
                     for r in s.runs]
@@ -141,34 +149,76 @@ def plot_lap_times(series: list[Series], path: Path) -> Path | None:
 
 
 def plot_curves(series: list[Series], traces: dict[int, dict], curve, xlabel: str, ylabel: str, title: str,
-                path: Path, equal_axes: bool = False) -> Path | None:
-    """One panel per series, one line per offset: ``curve(run, trace)`` averaged over the seeds."""
+                path: Path, equal_axes: bool = False, planned=None) -> Path | None:
+    """One panel per series, one line per offset: ``curve(run, trace)`` averaged over the seeds whose laps
+    finished; a run with a failed lap is drawn on its own (dotted) with a red × where it stopped, never
+    dropped. ``planned(run, trace)``: a second curve per offset (dashed, first seed), e.g. the plan.
+    Paths (``equal_axes``) are the first seed's, drawn over the track."""
     plt = pyplot()
     fig, axes = plt.subplots(1, len(series), figsize=(7 * len(series), 4.8), squeeze=False, sharey=not equal_axes)
     cmap = plt.get_cmap("viridis")
     drawn = False
     for ax, s in zip(axes[0], series):
         offsets = s.offsets
+        if equal_axes:
+            track = _track_xy(s.runs[0])
+            if track is not None:
+                ax.plot(track[:, 0], track[:, 1], color="0.75", lw=5, solid_capstyle="round", zorder=0,
+                        label="track centreline")
         for i, off in enumerate(offsets):
+            color = cmap(i / max(len(offsets) - 1, 1))
             runs = [r for r in s.at(off) if id(r) in traces]
+            ok = [r for r in runs if not rf.lap_failed(r)]
             if equal_axes:  # a path is not averaged: the first seed
                 curves = [curve(runs[0], traces[id(runs[0])])] if runs else []
             else:
-                mean = _mean_curve([curve(r, traces[id(r)]) for r in runs])
+                mean = _mean_curve([curve(r, traces[id(r)]) for r in ok])
                 curves = [mean] if mean is not None else []
             for x, y in curves:
-                ax.plot(x, y, color=cmap(i / max(len(offsets) - 1, 1)), lw=1.2, label=f"l = {off:g} mm")
+                n = "" if equal_axes else f", mean of {len(ok)}"
+                ax.plot(x, y, color=color, lw=1.2, label=f"l = {off:g} mm{n}")
                 drawn = True
+            for r in ([] if equal_axes else [r for r in runs if r not in ok]):
+                x, y = curve(r, traces[id(r)])
+                if x.size:
+                    ax.plot(x, y, color=color, lw=0.9, ls=":", label=f"l = {off:g} mm, seed {r['seed']}: lap FAILED")
+                    ax.scatter([x[-1]], [y[-1]], **rf.FAILED_STYLE)
+                    drawn = True
+            if equal_axes and runs and rf.lap_failed(runs[0]) and curves and curves[0][0].size:
+                ax.scatter([curves[0][0][-1]], [curves[0][1][-1]], **rf.FAILED_STYLE)
+            if planned is not None and runs:
+                px, py = planned(runs[0], traces[id(runs[0])])
+                if px.size:
+                    ax.plot(px, py, color=color, lw=1.0, ls="--", label=f"l = {off:g} mm planned")
+        if any(c.get_gid() == "failed-lap" for c in ax.collections):
+            ax.scatter([], [], label="× where a failed lap stopped", **rf.FAILED_STYLE)
         ax.set(xlabel=xlabel, ylabel=ylabel, title=f"{title}\n{s.label}")
         ax.grid(alpha=0.3)
         if equal_axes:
             ax.set_aspect("equal", adjustable="datalim")
         if ax.lines:
-            ax.legend(fontsize=7, ncol=2)
+            ax.legend(fontsize=7, ncol=2, loc="best")
     if not drawn:
         plt.close(fig)
         return None
     return save(fig, path)
+
+
+@lru_cache(maxsize=32)
+def _track_of(scenario_file: str) -> np.ndarray | None:
+    from hil.errors import HilError
+    from hil.scenario_loader import load_scenario
+
+    try:
+        return np.asarray(load_scenario(Path(scenario_file)).track.xy, float)
+    except (HilError, OSError, ValueError):
+        return None
+
+
+def _track_xy(run: dict) -> np.ndarray | None:
+    """The centreline of a run's scenario (world frame, m), or None when its file is gone or changed."""
+    name = run.get("scenario_file")
+    return _track_of(str(name)) if name else None
 
 
 # --------------------------------------------------------------------------- markdown
@@ -201,7 +251,8 @@ def comparison_table(a: Series, b: Series, alpha: float = ALPHA) -> list[str]:
              "", "| offset [mm] | quantity | A | B | Δ [95 % CI] | p | seeds | |",
              "|---:|---|---:|---:|---:|---:|---|---|"]
     tolerances = load_tolerances()
-    base, cand = defaultdict(dict), defaultdict(dict)
+    base: dict[float, dict[int, dict]] = defaultdict(dict)
+    cand: dict[float, dict[int, dict]] = defaultdict(dict)
     for runs, side in ((a.runs, base), (b.runs, cand)):
         for r in runs:
             side[float(r["offset_mm"])][int(r["seed"])] = r
@@ -225,6 +276,48 @@ def comparison_table(a: Series, b: Series, alpha: float = ALPHA) -> list[str]:
     return lines
 
 
+def _seeds_text(runs: list[dict]) -> str:
+    seeds = sorted({int(r["seed"]) for r in runs})
+    if not seeds:
+        return "no seeds"
+    return f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {seeds[0]}–{seeds[-1]} ({len(seeds)})"
+
+
+def figure_caption(scenario: str, series: list[Series], traces: dict[int, dict]) -> str:
+    """Scenario, date, seeds, runs (with and without a compact trace, failed laps) and what the bars mean."""
+    runs = [r for s in series for r in s.runs]
+    failed = sum(rf.lap_failed(r) for r in runs)
+    with_trace = sum(id(r) in traces for r in runs)
+    return (f"scenario {scenario} · report of {date.today().isoformat()} · {_seeds_text(runs)} per offset · "
+            f"{len(runs)} run{'s' if len(runs) != 1 else ''} ({with_trace} with a compact trace for the curves), "
+            f"{failed} with a failed lap. "
+            "Points: mean over seeds; error bars: ± SEM (SD/√n, ddof 1), n beside each point, no bar for n = 1; "
+            "curves: mean over the seeds whose laps finished; red ×: a failed lap (where it stopped, at its value, "
+            "or on the axis floor when it has none).")
+
+
+def short_caption(scenario: str, series: list[Series]) -> str:
+    """The line under each figure: scenario, date, seeds, what the bars and crosses are."""
+    runs = [r for s in series for r in s.runs]
+    return (f"{scenario} · {date.today().isoformat()} · {_seeds_text(runs)} · bars: ± SEM over seeds, n per point "
+            "· red ×: a failed lap")
+
+
+def recording_links(series: list[Series], out: Path) -> list[str]:
+    """Markdown links (relative to the report) to the runs' Rerun recordings that exist."""
+    links = []
+    for s in series:
+        for r in sorted(s.runs, key=lambda r: (r["offset_mm"], r["seed"])):
+            rec = r.get("recording")
+            if rec and Path(rec).is_file():
+                mark = " ✘" if not r.get("passed", True) else ""
+                links.append(f"[l = {r['offset_mm']:g} mm, seed {r['seed']}{mark}]"
+                             f"({Path(os.path.relpath(Path(rec).resolve(), out.resolve())).as_posix()})")
+    if not links:
+        return []
+    return ["Recordings (open with `rerun FILE`; ✘ failed): " + " · ".join(links), ""]
+
+
 def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", text)
 
@@ -245,7 +338,7 @@ def write_report(runs: list[dict], out: Path, sources: list[str]) -> Path:
             ids = ', '.join(f'`{b}`' for b in fw_ids)
             lines += [f"### {s.label}", "", f"build ids: {ids}", "", *offset_table(s), ""]
         if len(series) == 2:
-            lines += ["### Comparison", "", *comparison_table(*series), ""]
+            lines += ["### Comparison", "", *comparison_table(series[0], series[1]), ""]
         figures = [
             plot_vs_offset(series, "mapping_error_mean_mm", "mean mapping error [mm]",
                            "Mapping error (5.2) vs offset (Fig. 5.6)",
@@ -256,20 +349,25 @@ def write_report(runs: list[dict], out: Path, sources: list[str]) -> Path:
                            "Eq. 3.24 bound coverage vs offset", out / f"{slug}-bound-coverage.png"),
             plot_curves(series, traces, error_curve, "line arc length s [m]", "mapping error [mm]",
                         "Mapping error vs arc length (Fig. 5.5)", out / f"{slug}-error-vs-arc-length.png"),
-            plot_curves(series, traces, velocity_curve, "arc length along the lap [m]", "speed [m/s]",
-                        "Velocity profile per offset (Fig. 5.10–5.12)", out / f"{slug}-velocity.png"),
+            plot_curves(series, traces, velocity_curve, "robot path arc length s_r [m]", "speed [m/s]",
+                        "Measured (solid) and planned (dashed) velocity per offset (Fig. 5.10–5.12)",
+                        out / f"{slug}-velocity.png", planned=planned_curve),
             plot_lap_times(series, out / f"{slug}-lap-times.png"),
-            plot_curves(series, traces, path_curve, "x [m]", "y [m]", "Robot path of the mapping lap",
-                        out / f"{slug}-paths.png", equal_axes=True),
+            plot_curves(series, traces, path_curve, "x [m]", "y [m]",
+                        "Wheel-axis path of the mapping lap over the track", out / f"{slug}-paths.png",
+                        equal_axes=True),
             rf.plot_velocity_profiles(series, traces, out / f"{slug}-velocity-profile.png"),
             rf.plot_finding5(series, out / f"{slug}-finding5.png"),
             plot_curves(series, traces, rf.time_parametrisation_curve, "true line arc length s [m]",
                         "mapped − true arc length [mm]", "Time-parametrisation error along the mapping lap (4.1)",
                         out / f"{slug}-time-parametrisation.png"),
         ]
+        lines += [f"*Figures of {scenario}: {figure_caption(scenario, series, traces)}*", ""]
+        short = short_caption(scenario, series)
         for fig in figures:
             if fig is not None:
-                lines += [f"![{fig.stem}]({fig.name})", ""]
+                lines += [f"![{fig.stem}]({fig.name})", "", f"*{short}*", ""]
+        lines += recording_links(series, out)
     if rf.right_angle_runs(runs):
         lines += ["## Right angles (thesis 5.1)", "",
                   "The `right_angle_oscillation` verdicts of every run that judged it (the worst right angle "
@@ -277,7 +375,10 @@ def write_report(runs: list[dict], out: Path, sources: list[str]) -> Path:
                   "and offset).", "", *rf.right_angle_table(runs), ""]
         fig = rf.plot_right_angle(runs, traces, out / "right-angle.png")
         if fig is not None:
-            lines += [f"![{fig.stem}]({fig.name})", ""]
+            ra = rf.right_angle_runs(runs)
+            lines += [f"![{fig.stem}]({fig.name})", "",
+                      f"*{', '.join(sorted({r['scenario'] for r in ra}))} · {_seeds_text(ra)} · report of "
+                      f"{date.today().isoformat()} · first seed per scenario and offset; red ×: a failed lap.*", ""]
     md = out / "report.md"
     md.write_text("\n".join(lines), encoding="utf-8")
     return md

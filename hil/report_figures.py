@@ -64,8 +64,9 @@ def errorbars_vs_offset(ax, runs: list[dict], metric: str, label: str, fmt: str 
         sem = np.array([s["sem"] or 0.0 for s in have])
         ns = sorted({s["n"] for s in have})
         n_text = f"n = {ns[0]}" if len(ns) == 1 else f"n = {ns[0]}–{ns[-1]}"
-        bars = "± SEM" if any(s["n"] > 1 for s in have) else "no error bar (1 run)"
-        ax.errorbar(off, mean, yerr=sem, fmt=fmt, capsize=4, label=f"{label}: mean {bars}, {n_text} per offset")
+        text = (f"{label}: mean ± SEM, {n_text} per offset" if any(s["n"] > 1 for s in have)
+                else f"{label}: 1 run per offset (no error bar)")
+        ax.errorbar(off, mean, yerr=sem, fmt=fmt, capsize=4, label=text)
         for s in have:
             ax.annotate(f"n={s['n']}", (s["offset"], s["mean"]), textcoords="offset points", xytext=(4, 6),
                         fontsize=7)
@@ -189,6 +190,79 @@ def plot_right_angle(runs: list[dict], traces: dict[int, dict], path: Path) -> P
     axes[0][0].legend(fontsize=7)
     fig.suptitle("Lateral deviation after a right angle, mapping lap (Fig. 5.1)")
     return save(fig, path)
+
+
+def right_angle_axes(ax, runs: list[dict], traces: dict[int, dict]) -> bool:
+    """Fig. 5.1 on one axes: the bar's lateral deviation after the first right angle, mapping lap, the
+    first seed of each scenario and offset that judged ``right_angle_oscillation``; a red × where a lap
+    stopped inside the window. Drawn anything?"""
+    colors = pyplot().get_cmap("tab10")
+    chosen: dict[tuple, dict] = {}
+    for r in right_angle_runs(runs):
+        t = traces.get(id(r))
+        if t is not None and t.get("corner_s_m", np.zeros(0)).size:
+            chosen.setdefault((r["scenario"], r["offset_mm"]), r)
+    for i, ((scenario, off), r) in enumerate(sorted(chosen.items())):
+        t = traces[id(r)]
+        sel = t["phase"] == 1
+        s, lat = t["progress_m"][sel].astype(float), 1e3 * t["bar_lateral_m"][sel].astype(float)
+        c = float(t["corner_s_m"][0])
+        win = (s >= c - BEFORE_CORNER_M) & (s <= c + AFTER_CORNER_M)
+        verdict = "FAIL" if lap_failed(r) or not r.get("passed", True) else "PASS"
+        label = f"{scenario}, l = {off:g} mm, seed {r['seed']}: {verdict}"
+        ax.plot(1e3 * (s[win] - c), lat[win], color=colors(i % 10), lw=1.2, label=label)
+        if lap_failed(r) and win.any():
+            ax.scatter([1e3 * (s[win][-1] - c)], [lat[win][-1]], **FAILED_STYLE)
+    ax.axvline(0.0, color="grey", lw=0.8, ls=":")
+    ax.axhline(0.0, color="grey", lw=0.8)
+    ax.set(xlabel="line arc length after the first right angle [mm]", ylabel="bar-centre lateral deviation [mm]",
+           title="Right angle, mapping lap (5.1, Fig. 5.1)")
+    ax.grid(alpha=0.3)
+    if chosen:
+        ax.legend(fontsize=7, loc="best")
+    else:
+        ax.text(0.5, 0.5, "no run judged a right angle", transform=ax.transAxes, ha="center")
+    return bool(chosen)
+
+
+def axis_path_length(t: dict, sel: np.ndarray) -> np.ndarray:
+    """The true wheel-axis path length from the start of the selected steps: the s_r a profile is planned on."""
+    x, y = t["x_m"][sel].astype(float), t["y_m"][sel].astype(float)
+    return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))]) if x.size else x
+
+
+def velocity_axes(ax, runs: list[dict], traces: dict[int, dict], most: int = 3) -> bool:
+    """Planned (solid) and measured fast-lap (dashed) speed over s_r for up to ``most`` offsets (the smallest,
+    the middle, the largest; first seed); a red × where a fast lap stopped. Drawn anything?"""
+    with_plan = sorted((r for r in runs if id(r) in traces and traces[id(r)]["profile_s_m"].size),
+                       key=lambda r: (r["offset_mm"], r["seed"]))
+    by_off: dict[float, dict] = {}
+    for r in with_plan:
+        by_off.setdefault(float(r["offset_mm"]), r)
+    offs = sorted(by_off)
+    if len(offs) > most:
+        offs = sorted({offs[0], offs[len(offs) // 2], offs[-1]})
+    cmap = pyplot().get_cmap("viridis")
+    for i, off in enumerate(offs):
+        r, t = by_off[off], traces[id(by_off[off])]
+        c = cmap(i / max(len(offs) - 1, 1))
+        ax.plot(t["profile_s_m"], t["profile_v_mps"], color=c, lw=1.4, label=f"l = {off:g} mm planned")
+        sel = t["phase"] == 2
+        if sel.sum() > 1:
+            s_r = axis_path_length(t, sel)
+            failed = any(lap["phase"] == "fast" and not lap["completed"] for lap in r["laps"])
+            ax.plot(s_r, t["v_mps"][sel], color=c, lw=0.9, ls="--",
+                    label=f"l = {off:g} mm measured" + (" (lap FAILED)" if failed else ""))
+            if failed:
+                ax.scatter([s_r[-1]], [t["v_mps"][sel][-1]], **FAILED_STYLE)
+    ax.set(xlabel="robot path arc length s_r [m]", ylabel="speed [m/s]",
+           title="Planned vs measured velocity, fast lap (Fig. 5.10–5.12)")
+    ax.grid(alpha=0.3)
+    if offs:
+        ax.legend(fontsize=7, loc="best", ncol=2)
+    else:
+        ax.text(0.5, 0.5, "no run with a planned profile", transform=ax.transAxes, ha="center")
+    return bool(offs)
 
 
 # --------------------------------------------------------------------------- 5.10–5.12

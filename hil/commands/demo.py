@@ -18,7 +18,7 @@ from rich.console import Console
 from hil.api import run_plan
 from hil.commands.run import verdict_table
 from hil.errors import HilError
-from hil.experiments import by_offset, run_batch, summary_plot
+from hil.experiments import TRACES, by_offset, keep_trace, run_batch, summary_plot
 from hil.results import write_results
 from hil.runner import expand_runs
 from hil.scenario_loader import load_scenario
@@ -63,7 +63,7 @@ def main(args) -> int:
     console.rule("default scenario")
     plan = expand_runs(_load(folder, "default.yaml"))[0]
     report = run_plan(plan, out / "default" / f"l{plan.offset_mm:g}-s{plan.seed}.rrd")
-    records.append(report.record)
+    records.append(keep_trace(report, out / TRACES))
     console.print(verdict_table(report))
 
     console.rule("experiment 5.1: right angles at 50 mm, gains tuned at 200 mm")
@@ -72,7 +72,7 @@ def main(args) -> int:
     for name, should_pass in expected.items():
         plan = expand_runs(_load(folder / "thesis", name))[0]
         rep = run_plan(plan, out / "thesis" / f"{Path(name).stem}.rrd")
-        records.append(rep.record)
+        records.append(keep_trace(rep, out / TRACES))
         osc = [v for v in rep.verdicts if v.name == "right_angle_oscillation"]
         console.print(verdict_table(rep))
         as_expected = rep.passed == should_pass
@@ -82,7 +82,7 @@ def main(args) -> int:
 
     console.rule("experiment 5.2: mapping error vs offset (7 offsets × 7 seeds)")
     sweep_plans = expand_runs(_load(folder / "thesis", "offset-sweep.yaml"))
-    sweep = run_batch(sweep_plans, [None] * len(sweep_plans), args.workers)
+    sweep = run_batch(sweep_plans, [None] * len(sweep_plans), args.workers, out / TRACES)
     records += sweep
     off, mean, sem = by_offset(sweep, "mapping_error_mean_mm")
     _, shape, shape_sem = by_offset(sweep, "shape_error_mean_mm")
@@ -92,14 +92,14 @@ def main(args) -> int:
     console.rule("experiment 5.4: corner speed vs offset (eq. 4.1)")
     prof_plans = expand_runs(_load(folder / "thesis", "velocity-profile.yaml"))
     profile = run_batch(prof_plans, [out / "thesis" / f"profile-l{p.offset_mm:g}.rrd" for p in prof_plans],
-                        args.workers)
+                        args.workers, out / TRACES)
     records += profile
     off_v, v_corner, _ = by_offset(profile, "corner_speed_mps")
     fast = {rec["offset_mm"]: _fast_lap(rec) for rec in profile}
     for o, v in zip(off_v, v_corner):
         console.print(f"  l = {o:5.0f} mm   v_z,max = {v:.3f} m/s   fast lap: {fast.get(o, 'not run')}")
 
-    plot = summary_plot(sweep, profile, out / "summary.png")
+    plot = summary_plot(sweep, profile, out / "summary.png", records)
     results = out / "results.json"
     write_results(results, records, complete=True)
     console.rule("written")

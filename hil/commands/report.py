@@ -20,8 +20,22 @@ def register(sub) -> None:
     p.set_defaults(func=main)
 
 
+def _located(run: dict, source: Path) -> dict:
+    """``run`` with its relative ``trace`` and ``recording`` paths found: as given (from the working folder),
+    else from the results file's folder or one above it (the demo writes paths from where it ran)."""
+    for key in ("trace", "recording"):
+        given = run.get(key)
+        if not given or Path(given).is_absolute() or Path(given).is_file():
+            continue
+        for base in (source.resolve().parent, *source.resolve().parents):
+            if (base / given).is_file():
+                run[key] = str(base / given)
+                break
+    return run
+
+
 def main(args) -> int:
-    runs = [run for source in args.results for run in load_runs(source)]
+    runs = [_located(run, source) for source in args.results for run in load_runs(source)]
     if args.out.exists() and not args.out.is_dir():
         raise HilError(f"--out: '{args.out}' is not a folder")
     try:
