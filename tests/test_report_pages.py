@@ -111,3 +111,32 @@ def test_relative_trace_paths_of_a_results_file_are_found_from_where_the_demo_ra
     run = _located({"trace": "out/demo/traces/x.npz", "recording": None}, Path("results.json"))
     assert Path(run["trace"]) == npz.resolve()
     assert _located({"trace": "gone.npz"}, Path("results.json"))["trace"] == "gone.npz"
+
+
+def test_the_demo_keeps_the_traces_its_report_and_summary_need(tmp_path):
+    """``hil demo`` on tiny stand-ins for its scenarios: the results name compact traces, the report of its
+    results file has the per-run curves and the summary its six panels."""
+    import subprocess
+    import sys
+
+    short = Path(__file__).parent / "data" / "e2e" / "short-both.yaml"
+    folder = tmp_path / "scenarios"
+    (folder / "thesis").mkdir(parents=True)
+    one = f"schema_version: 1\nextends: {short}\nrobot: {{offset_mm: [100]}}\nrun: {{seeds: 1}}\n"
+    for name in ("default", "thesis/right-angle-unscheduled", "thesis/right-angle-scheduled",
+                 "thesis/offset-sweep", "thesis/velocity-profile"):
+        (folder / f"{name}.yaml").write_text(one + f"name: {Path(name).name}\n")
+    out = tmp_path / "out" / "demo"
+    r = subprocess.run([sys.executable, "-m", "hil.cli", "demo", "--out", "out/demo", "--workers", "1",
+                        "--scenarios", str(folder)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert r.returncode in (0, 1), r.stderr  # 1: the stand-in right angles do not fail as 5.1 expects
+    runs = json.loads((out / "results.json").read_text())["runs"]
+    assert len(runs) == 5 and all(run["trace"] and run["trace"].startswith("out/demo/traces/") for run in runs)
+    assert (out / "summary.png").stat().st_size > 10_000
+    r = subprocess.run([sys.executable, "-m", "hil.cli", "report", str(out / "results.json"), "--out",
+                        str(tmp_path / "report")], cwd=out, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    md = (tmp_path / "report" / "report.md").read_text()
+    assert "no compact trace" not in md
+    assert "![velocity-profile-velocity](velocity-profile-velocity.png)" in md  # a per-run curve figure
+    assert "![offset-sweep-paths](offset-sweep-paths.png)" in md
