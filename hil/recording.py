@@ -464,13 +464,17 @@ def verdict_markdown(outcome, evaluation, verdicts) -> str:
     for v in failed:
         if v.detail:
             lines.append(f"- {v.name}: {v.detail}")
-    order = sorted(verdicts, key=lambda v: (0 if v.failed else 1 if v.applicable else 2))
+    order = sorted(judged, key=lambda v: 0 if v.failed else 1)  # n/a: one line per spec below the table
     lines += ["", "| result | spec | value | limit | s (m) | t (s) |", "|---|---|---:|---:|---:|---:|"]
     lines += [f"| {'**✘ FAIL**' if v.failed else v.result} | {v.name}.{v.measurement} | "
               f"{v.value_text() if v.applicable else ''} | {v.limit_text()} | {_opt(v.where_s_m, '.2f')} | "
               f"{_opt(v.where_t_s, '.2f')} |" for v in order]
-    notes = sorted({f"{v.name}: {v.detail}" for v in verdicts if not v.applicable and v.detail})
-    lines += ["", *[f"- n/a {n}" for n in notes]]
+    not_applicable: dict[str, list] = {}
+    for v in verdicts:
+        if not v.applicable:
+            not_applicable.setdefault(v.name, []).append(v)
+    lines += ["", *[f"- n/a: {name} ({', '.join(v.measurement for v in vs)})"
+                    + (f" — {vs[0].detail}" if vs[0].detail else "") for name, vs in not_applicable.items()]]
     lines += ["", "Laps:", ""]
     lines += [f"- {lap.phase}: {lap.stop_reason}, {lap.time_s:.3f} s, {lap.steps} steps, "
               f"{lap.markers_passed} of {lap.markers_total} markers" + (f" — {lap.detail}" if lap.detail else "")

@@ -216,8 +216,8 @@ def test_verdict_table_is_in_the_text_document(tmp_path):
     chunk = next(c for c in _chunks(path) if c.entity_path == "/verdicts")
     text = str(chunk.to_record_batch().to_pylist())
     assert "stays_on_line" in text and "**✘ FAIL**" in text and "mapping_error_mean_mm" in text
-    assert "| n/a | right_angle_oscillation.settling_mm |  | ≤ 500 mm |" in text
-    assert "the track has no right angle" in text
+    assert "- n/a: right_angle_oscillation (settling_mm) — the track has no right angle" in text
+    assert "| right_angle_oscillation" not in text  # n/a is a line under the table, not a row
 
 
 def _rerun_cli() -> str | None:
@@ -296,7 +296,7 @@ def test_verdicts_are_headed_by_pass_or_fail_with_the_failures_first(tmp_path):
     assert "**✘ fast lap stopped: off line at s = " in text
     rows = [line for line in text.split("\\n") if line.startswith("| ")][1:]  # the verdict table, header dropped
     results = [row.split("|")[1].strip() for row in rows if row.split("|")[1].strip() in ("**✘ FAIL**", "PASS", "n/a")]
-    assert results == ["**✘ FAIL**", "**✘ FAIL**", "PASS", "n/a"]  # failures first, n/a last
+    assert results == ["**✘ FAIL**", "**✘ FAIL**", "PASS"]  # failures first, n/a under the table
 
 
 def test_a_failing_run_marks_where_its_lap_stopped_on_the_map_and_the_timeline(tmp_path):
