@@ -1,17 +1,18 @@
 """Physical ranges of scenario and spec fields: in the JSON Schema, and in the error message.
 
-``ranged(lo, hi)`` is a number (or, with ``kind=int``, an integer) with pydantic bounds, so
-that the range lands in the generated JSON Schema (``minimum``/``exclusiveMinimum``/...), and
-a value outside it is reported with the whole range and the unit that the field's name ends in:
-``must be ≥ 1 and ≤ 1e5 mm, got 1e+15``.
+``Annotated[float, ranged(lo, hi)]`` is a number (``Annotated[int, ranged(lo, hi, kind=int)]``
+an integer) with pydantic bounds, so that the range lands in the generated JSON Schema
+(``minimum``/``exclusiveMinimum``/...), and a value outside it is reported with the whole range
+and the unit that the field's name ends in: ``must be ≥ 1 and ≤ 1e5 mm, got 1e+15``.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any
+from typing import Any
 
-from pydantic import Field, ValidationError, ValidationInfo, WrapValidator
+from pydantic import Field, ValidationError, ValidationInfo, ValidatorFunctionWrapHandler, WrapValidator
+from pydantic.fields import FieldInfo
 from pydantic_core import PydanticCustomError
 
 # a field name's suffix → the unit shown in messages (longest suffix first)
@@ -69,18 +70,13 @@ def range_text(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool,
 
 
 def ranged(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, hi_open: bool = False,
-           kind: type = float, unit: str | None = None, description: str | None = None) -> Any:
-    """A ``kind`` (float or int) in [lo, hi] (``lo_open``/``hi_open``: the bound itself excluded).
+           kind: type = float, unit: str | None = None, description: str | None = None) -> FieldInfo:
+    """The metadata of a ``kind`` (float or int) in [lo, hi] (``lo_open``/``hi_open``: the bound excluded).
 
-    ``unit`` overrides the unit found from the field's name (``""``: none).
+    Used as ``Annotated[kind, ranged(...)]`` (a type checker reads the ``kind``); ``unit``
+    overrides the unit found from the field's name (``""``: none).
     """
-    bounds: dict[str, float] = {}
-    if lo is not None:
-        bounds["gt" if lo_open else "ge"] = lo
-    if hi is not None:
-        bounds["lt" if hi_open else "le"] = hi
-
-    def check(value: Any, handler, info: ValidationInfo) -> Any:
+    def check(value: Any, handler: ValidatorFunctionWrapHandler, info: ValidationInfo) -> Any:
         try:
             return handler(value)
         except ValidationError as err:
@@ -96,4 +92,7 @@ def ranged(lo: float | None = None, hi: float | None = None, *, lo_open: bool = 
                 raise
             raise PydanticCustomError("number_range", "{text}", {"text": text}) from None
 
-    return Annotated[kind, Field(description=description, **bounds), WrapValidator(check)]
+    low, high = (None, lo) if lo_open else (lo, None), (None, hi) if hi_open else (hi, None)
+    field: FieldInfo = Field(description=description, ge=low[0], gt=low[1], le=high[0], lt=high[1])
+    field.metadata.append(WrapValidator(check))  # after the bounds: it rewords their errors
+    return field

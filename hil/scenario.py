@@ -8,7 +8,7 @@ generated from these models to ``hil/schema/scenario.schema.json``.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Final, Literal
 
 from pydantic import (
     ConfigDict,
@@ -28,12 +28,7 @@ from hil.field_range import number_text, ranged
 from hil.model_base import Strict
 from hil.specs import specs_model
 
-SCHEMA_VERSION = 1
-
-
-def _number(lo: float, hi: float, **kw: Any) -> Any:
-    """A number in [lo, hi], an int or a float; not text, not a Boolean (inside lax tuples too)."""
-    return Annotated[ranged(lo, hi, **kw), StrictInput()]
+SCHEMA_VERSION: Final = 1
 
 
 def _one_or_list(one: Any, item: Any, max_items: int) -> Any:
@@ -44,20 +39,24 @@ def _one_or_list(one: Any, item: Any, max_items: int) -> Any:
     ]
 
 
-Offset = ranged(0, limits.MAX_OFFSET_MM, lo_open=True)
-OffsetOrList = _one_or_list(Offset, Offset, limits.MAX_OFFSETS)
-SeedsOrList = _one_or_list(ranged(1, limits.MAX_SEEDS, kind=int, unit="seeds"),
-                           ranged(0, limits.MAX_SEED, kind=int, unit=""), limits.MAX_SEEDS)
+Offset = Annotated[float, ranged(0, limits.MAX_OFFSET_MM, lo_open=True)]
+if TYPE_CHECKING:  # what the validators below produce
+    OffsetOrList = float | list[float]
+    SeedsOrList = int | list[int]
+else:
+    OffsetOrList = _one_or_list(Offset, Offset, limits.MAX_OFFSETS)
+    SeedsOrList = _one_or_list(Annotated[int, ranged(1, limits.MAX_SEEDS, kind=int, unit="seeds")],
+                               Annotated[int, ranged(0, limits.MAX_SEED, kind=int, unit="")], limits.MAX_SEEDS)
 
 
 # --------------------------------------------------------------------------- track
 class StraightSpec(Strict):
-    length_mm: ranged(limits.MIN_SEGMENT_MM, limits.MAX_COURSE_MM)
+    length_mm: Annotated[float, ranged(limits.MIN_SEGMENT_MM, limits.MAX_COURSE_MM)]
 
 
 class ArcSpec(Strict):
-    radius_mm: ranged(1, 1e5)
-    angle_deg: ranged(-360, 360, description="signed turn angle, positive = left (counter-clockwise)")
+    radius_mm: Annotated[float, ranged(1, 1e5)]
+    angle_deg: Annotated[float, ranged(-360, 360, description="signed turn angle, positive = left (counter-clockwise)")]
 
     @field_validator("angle_deg")
     @classmethod
@@ -114,9 +113,9 @@ Segment = Annotated[
 class StartPose(Strict):
     """Pose of the track's first point in the world frame."""
 
-    x_mm: ranged(-limits.MAX_COURSE_MM, limits.MAX_COURSE_MM) = 0.0
-    y_mm: ranged(-limits.MAX_COURSE_MM, limits.MAX_COURSE_MM) = 0.0
-    heading_deg: ranged(-360, 360) = 0.0
+    x_mm: Annotated[float, ranged(-limits.MAX_COURSE_MM, limits.MAX_COURSE_MM)] = 0.0
+    y_mm: Annotated[float, ranged(-limits.MAX_COURSE_MM, limits.MAX_COURSE_MM)] = 0.0
+    heading_deg: Annotated[float, ranged(-360, 360)] = 0.0
 
 
 class TrackSpec(Strict):
@@ -124,12 +123,12 @@ class TrackSpec(Strict):
 
     segments: Annotated[list[Segment], Field(max_length=limits.MAX_SEGMENTS)] | None = None
     file: str | None = Field(None, description="path of a point file, relative to the scenario file")
-    line_width_mm: ranged(1, 100) = 19.0
+    line_width_mm: Annotated[float, ranged(1, 100)] = 19.0
     line_color: Literal["black", "white"] = "black"
     background_color: Literal["black", "white"] = "white"
     closed: bool = Field(False, description="the course is a loop: the end joins the start")
     start: StartPose = StartPose()
-    marker_spacing_mm: ranged(10, limits.MAX_COURSE_MM) = 500.0
+    marker_spacing_mm: Annotated[float, ranged(10, limits.MAX_COURSE_MM)] = 500.0
 
     @model_validator(mode="after")
     def _one_source(self) -> TrackSpec:
@@ -158,9 +157,12 @@ class TrackSpec(Strict):
 
 
 # --------------------------------------------------------------------------- robot
-RailEnd = _number(0, limits.MAX_OFFSET_MM, lo_open=True)
-WheelDiameter = ranged(1, 500)
-WheelBase = ranged(10, 1000)
+# StrictInput: a number, an int or a float; not text, not a Boolean (inside lax tuples too)
+RailEnd = Annotated[float, ranged(0, limits.MAX_OFFSET_MM, lo_open=True), StrictInput()]
+TrueDiameter = Annotated[float, ranged(1, 500), StrictInput()]
+EarthField = Annotated[float, ranged(-200, 200), StrictInput()]
+WheelDiameter = Annotated[float, ranged(1, 500)]
+WheelBase = Annotated[float, ranged(10, 1000)]
 
 
 class RobotSpec(Strict):
@@ -168,17 +170,18 @@ class RobotSpec(Strict):
 
     wheel_diameter_mm: WheelDiameter = 60.0
     wheel_base_mm: WheelBase = 150.0
-    sensor_count: ranged(3, 32, kind=int, unit="sensors") = 10
-    sensor_pitch_mm: ranged(0.5, 100) = 12.0
+    sensor_count: Annotated[int, ranged(3, 32, kind=int, unit="sensors")] = 10
+    sensor_pitch_mm: Annotated[float, ranged(0.5, 100)] = 12.0
     rail_mm: tuple[RailEnd, RailEnd] = Field(
         (40.0, 220.0), strict=False, description="range the bar can slide on its rail")
     offset_mm: OffsetOrList = Field(
         125.0, description="sensor-bar offset l ahead of the wheel axis; a list gives one run per offset"
     )
-    length_mm: ranged(10, 2000) = Field(297.0, description="outline length (A4 rule), wheel axis to the rear")
-    width_mm: ranged(10, 2000) = 210.0
-    rear_overhang_mm: ranged(0, 2000) = 40.0
-    encoder_counts_per_rev: ranged(1, 10_000_000, kind=int) = 40960
+    length_mm: Annotated[float, ranged(10, 2000)] = Field(
+        297.0, description="outline length (A4 rule), wheel axis to the rear")
+    width_mm: Annotated[float, ranged(10, 2000)] = 210.0
+    rear_overhang_mm: Annotated[float, ranged(0, 2000)] = 40.0
+    encoder_counts_per_rev: Annotated[int, ranged(1, 10_000_000, kind=int)] = 40960
 
     @field_validator("rail_mm")
     @classmethod
@@ -210,15 +213,15 @@ class RobotSpec(Strict):
 class MotorSpec(Strict):
     """Pololu 10:1 Micro Metal Gearmotor HPCB 6 V (published figures at 6 V)."""
 
-    rated_voltage_v: ranged(0.5, 100) = 6.0
-    free_speed_rpm: ranged(1, 1e6) = 3000.0
-    free_current_a: ranged(0, 100) = 0.07
-    stall_torque_nm: ranged(1e-6, 100) = 0.0155  # 0.16 kg·cm
-    stall_current_a: ranged(1e-3, 1000) = 1.5
-    gear_ratio: ranged(0.1, 10_000) = 10.0
-    current_limit_a: ranged(1e-3, 1000) = 1.5
-    rotor_inertia_kgm2: ranged(1e-12, 1e-2) = 1.0e-7
-    backlash_deg: ranged(0, 90, description="free play at the wheel") = 1.0
+    rated_voltage_v: Annotated[float, ranged(0.5, 100)] = 6.0
+    free_speed_rpm: Annotated[float, ranged(1, 1e6)] = 3000.0
+    free_current_a: Annotated[float, ranged(0, 100)] = 0.07
+    stall_torque_nm: Annotated[float, ranged(1e-6, 100)] = 0.0155  # 0.16 kg·cm
+    stall_current_a: Annotated[float, ranged(1e-3, 1000)] = 1.5
+    gear_ratio: Annotated[float, ranged(0.1, 10_000)] = 10.0
+    current_limit_a: Annotated[float, ranged(1e-3, 1000)] = 1.5
+    rotor_inertia_kgm2: Annotated[float, ranged(1e-12, 1e-2)] = 1.0e-7
+    backlash_deg: Annotated[float, ranged(0, 90, description="free play at the wheel")] = 1.0
 
     @model_validator(mode="after")
     def _free_below_stall(self) -> MotorSpec:
@@ -229,14 +232,14 @@ class MotorSpec(Strict):
 
 
 class BatterySpec(Strict):
-    voltage_v: ranged(0.5, 100) = 7.4
-    internal_resistance_ohm: ranged(0, 100) = 0.0
-    adc_divider: ranged(1, 100, description="battery voltage ÷ the voltage at the ADC pin") = 3.0
+    voltage_v: Annotated[float, ranged(0.5, 100)] = 7.4
+    internal_resistance_ohm: Annotated[float, ranged(0, 100)] = 0.0
+    adc_divider: Annotated[float, ranged(1, 100, description="battery voltage ÷ the voltage at the ADC pin") ]= 3.0
 
 
 class TyreSpec(Strict):
-    mu_lateral: ranged(0.01, 5) = 0.8
-    mu_longitudinal: ranged(0.01, 5) = 0.9
+    mu_lateral: Annotated[float, ranged(0.01, 5)] = 0.8
+    mu_longitudinal: Annotated[float, ranged(0.01, 5)] = 0.9
 
 
 # the plant values an FMU's parameters can take (``plant.fmu.parameters``): PlantSpec's fields by their
@@ -249,7 +252,10 @@ PLANT_QUANTITIES = (
     "motor.backlash_deg", "battery.voltage_v", "battery.internal_resistance_ohm",
     "tyre.mu_lateral", "tyre.mu_longitudinal",
 )
-PlantQuantity = Literal[PLANT_QUANTITIES]
+if TYPE_CHECKING:
+    PlantQuantity = str
+else:
+    PlantQuantity = Literal[PLANT_QUANTITIES]
 # state the reference FMU keeps across a reset (variable → its start parameter), like the Python plant
 # (wheel angles, gear play, engaged flank ±1/0, last wheel acceleration)
 REFERENCE_CARRY = {f"{name}_{side}{unit}": f"{name}_{side}_start{unit}"
@@ -305,7 +311,8 @@ class FmuSpec(Strict):
         default_factory=lambda: dict(REFERENCE_CARRY),
         description="FMU variable → the start parameter that takes its value at a reset (the robot carried)",
     )
-    duty_full_scale: ranged(0, 1e6, lo_open=True) = Field(1.0, description="the duty inputs' value at 100 % PWM")
+    duty_full_scale: Annotated[float, ranged(0, 1e6, lo_open=True)] = Field(
+        1.0, description="the duty inputs' value at 100 % PWM")
 
 
 class PlantSpec(Strict):
@@ -313,14 +320,15 @@ class PlantSpec(Strict):
 
     kind: Literal["python", "fmu"] = Field("python", description="python: the rig's plant; fmu: plant.fmu")
     fmu: FmuSpec | None = Field(None, description="the plant FMU (used when kind is fmu)")
-    mass_kg: ranged(0.01, 100) = 0.30
-    yaw_inertia_kgm2: ranged(1e-7, 10) = 1.2e-3
-    true_wheel_diameter_mm: tuple[_number(1, 500), _number(1, 500)] | None = Field(
+    mass_kg: Annotated[float, ranged(0.01, 100)] = 0.30
+    yaw_inertia_kgm2: Annotated[float, ranged(1e-7, 10)] = 1.2e-3
+    true_wheel_diameter_mm: tuple[TrueDiameter, TrueDiameter] | None = Field(
         None, strict=False, description="(left, right) true diameters; null = nominal"
     )
     true_wheel_base_mm: WheelBase | None = Field(None, description="true wheel base; null = nominal")
-    wheel_inertia_kgm2: ranged(1e-10, 1) = Field(8.0e-6, description="one wheel with its tyre (60 mm, ~18 g)")
-    earth_field_ut: tuple[_number(-200, 200), _number(-200, 200), _number(-200, 200)] = Field(
+    wheel_inertia_kgm2: Annotated[float, ranged(1e-10, 1)] = Field(
+        8.0e-6, description="one wheel with its tyre (60 mm, ~18 g)")
+    earth_field_ut: tuple[EarthField, EarthField, EarthField] = Field(
         (19.9, 0.0, -45.7), strict=False,
         description="geomagnetic field in the world frame (x, y, z up), µT; default Wrocław"
     )
@@ -343,15 +351,15 @@ MAX_FOOTPRINT_MM = 50.0
 class ReflectanceSpec(Strict):
     """KTIR0711S reflective opto-sensors read by a 12-bit ADC."""
 
-    footprint_radius_mm: ranged(0.1, MAX_FOOTPRINT_MM) = 3.0
-    height_mm: ranged(0.5, 100) = 5.0
-    height_per_offset_mm: ranged(-0.1, 0.1) = Field(0.003, description="bar height change per mm of offset "
-                                                    "from 125 mm")
-    black_counts: ranged(0, 4095) = 3600.0
-    white_counts: ranged(0, 4095) = 600.0
-    gain_spread: ranged(0, 1) = 0.05
-    offset_spread_counts: ranged(0, 4095) = 40.0
-    ambient_counts: ranged(0, 4095) = 0.0
+    footprint_radius_mm: Annotated[float, ranged(0.1, MAX_FOOTPRINT_MM)] = 3.0
+    height_mm: Annotated[float, ranged(0.5, 100)] = 5.0
+    height_per_offset_mm: Annotated[float, ranged(-0.1, 0.1)] = Field(
+        0.003, description="bar height change per mm of offset from 125 mm")
+    black_counts: Annotated[float, ranged(0, 4095)] = 3600.0
+    white_counts: Annotated[float, ranged(0, 4095)] = 600.0
+    gain_spread: Annotated[float, ranged(0, 1)] = 0.05
+    offset_spread_counts: Annotated[float, ranged(0, 4095)] = 40.0
+    ambient_counts: Annotated[float, ranged(0, 4095)] = 0.0
 
     def height_at(self, offset_mm: float) -> float:
         """Bar height above the floor (mm) at an offset (as ``device_models.reflectance`` has it)."""
@@ -359,38 +367,41 @@ class ReflectanceSpec(Strict):
 
 
 class NoiseSpec(Strict):
-    adc_noise_counts: ranged(0, 4095) = 8.0
-    gyro_noise_dps_per_rthz: ranged(0, 100) = 0.03
-    gyro_bias_dps: ranged(-500, 500) = 0.5
-    gyro_scale_error: ranged(-0.5, 0.5) = 0.0
-    accel_noise_mg: ranged(0, 1000) = 2.0
-    mag_noise_ut: ranged(0, 1000) = 0.5
+    adc_noise_counts: Annotated[float, ranged(0, 4095)] = 8.0
+    gyro_noise_dps_per_rthz: Annotated[float, ranged(0, 100)] = 0.03
+    gyro_bias_dps: Annotated[float, ranged(-500, 500)] = 0.5
+    gyro_scale_error: Annotated[float, ranged(-0.5, 0.5)] = 0.0
+    accel_noise_mg: Annotated[float, ranged(0, 1000)] = 2.0
+    mag_noise_ut: Annotated[float, ranged(0, 1000)] = 0.5
 
 
 class FaultSpec(Strict):
     """Faults injected by the rig (device level). Link faults belong to the targets."""
 
-    encoder_max_count_rate_hz: ranged(1, 1e9) | None = Field(
+    encoder_max_count_rate_hz: Annotated[float, ranged(1, 1e9)] | None = Field(
         6.5e5, description="pulses beyond this rate are lost (aliasing); null = unlimited"
     )
-    dead_sensor: ranged(0, 31, kind=int, unit="") | None = Field(
+    dead_sensor: Annotated[int, ranged(0, 31, kind=int, unit="")] | None = Field(
         None, description="index (0-based) of a sensor stuck at white; below robot.sensor_count")
-    actuation_latency_steps: ranged(0, 1000, kind=int) = 0
+    actuation_latency_steps: Annotated[int, ranged(0, 1000, kind=int)] = 0
 
 
 # --------------------------------------------------------------------------- firmware
 TUNED_GAINS = ("line_kp", "line_ki", "line_kd", "corner_accel_mps2", "max_accel_mps2", "turn_rate_fraction")
-Speed = ranged(0.01, 20)
-LineKp, LineKi, LineKd = ranged(0, 1000), ranged(0, 1000), ranged(0, 10)
-Accel = ranged(0.01, 50)
-TurnRateFraction = ranged(0.01, 1)
+Speed = Annotated[float, ranged(0.01, 20)]
+LineKp = Annotated[float, ranged(0, 1000)]
+LineKi = Annotated[float, ranged(0, 1000)]
+LineKd = Annotated[float, ranged(0, 10)]
+Accel = Annotated[float, ranged(0.01, 50)]
+TurnRateFraction = Annotated[float, ranged(0.01, 1)]
 
 
 class OffsetGains(Strict):
     """Firmware settings for the runs at one bar offset (``hil tune`` writes them); a field left out
     keeps the firmware section's value."""
 
-    offset_mm: ranged(0, limits.MAX_OFFSET_MM, lo_open=True, description="the offset these settings are for, mm")
+    offset_mm: Annotated[float, ranged(0, limits.MAX_OFFSET_MM, lo_open=True,
+                                       description="the offset these settings are for, mm")]
     line_kp: LineKp | None = Field(None, description="(m/s)/m at tuned_offset_mm")
     line_ki: LineKi | None = Field(None, description="(m/s)/(m·s)")
     line_kd: LineKd | None = Field(None, description="(m/s)/(m/s)")
@@ -405,24 +416,24 @@ class FirmwareSpec(Strict):
     line_kp: LineKp = Field(7.5, description="(m/s of v_R − v_L) per m of h, at tuned_offset_mm (docs/firmware.md)")
     line_ki: LineKi = Field(0.0, description="(m/s) per (m·s)")
     line_kd: LineKd = Field(0.1, description="(m/s) per (m/s)")
-    tuned_offset_mm: ranged(1, limits.MAX_OFFSET_MM) = 200.0
+    tuned_offset_mm: Annotated[float, ranged(1, limits.MAX_OFFSET_MM)] = 200.0
     offset_scheduling: bool = True
-    wheel_kp: ranged(0, 10_000) = Field(60.0, description="V per m/s of wheel-speed error")
-    wheel_ki: ranged(0, 1e6) = Field(600.0, description="V per m of integrated wheel-speed error")
-    speed_window: ranged(2, 256, kind=int, unit="samples") = 6
+    wheel_kp: Annotated[float, ranged(0, 10_000)] = Field(60.0, description="V per m/s of wheel-speed error")
+    wheel_ki: Annotated[float, ranged(0, 1e6)] = Field(600.0, description="V per m of integrated wheel-speed error")
+    speed_window: Annotated[int, ranged(2, 256, kind=int, unit="samples")] = 6
     odometry: Literal["thesis", "midpoint"] = "thesis"
     gyro_heading: bool = False
     corner_accel_mps2: Accel = 5.0
     max_accel_mps2: Accel = Field(2.5, description="a_w,max of eq. 4.2; the default drive reaches ~3 m/s²")
     top_speed_mps: Speed = 2.5
-    curvature_window_mm: ranged(1, 5000) = 50.0
+    curvature_window_mm: Annotated[float, ranged(1, 5000)] = 50.0
     profile: Literal["global", "per_corner"] = "global"
     turn_rate_fraction: TurnRateFraction = Field(0.7, description="the profile plans turn rates up to this "
                                                  "fraction of the line loop's limit (docs/firmware.md)")
     line_vertex_at: Literal["darkest", "centroid"] = Field(
         "centroid", description="2.4 fitted around the darkest sensor (thesis) or the one nearest the centroid")
     curvature_feedforward: bool = Field(True, description="fast lap: v·K·L from the map added to the line loop")
-    resync_gain: ranged(0, 1) = Field(0.2, description="fast lap: heading re-synchronisation on the "
+    resync_gain: Annotated[float, ranged(0, 1)] = Field(0.2, description="fast lap: heading re-synchronisation on the "
                                       "map per sample; 0 = travelled distance only (thesis)")
     wheel_diameter_mm: WheelDiameter | None = Field(None, description="firmware's constant; null = robot nominal")
     wheel_base_mm: WheelBase | None = Field(None, description="firmware's constant; null = robot nominal")
@@ -450,11 +461,11 @@ class FirmwareSpec(Strict):
 # --------------------------------------------------------------------------- run
 class RunSpec(Strict):
     mode: Literal["mapping", "fast", "both"] = "mapping"
-    control_rate_hz: ranged(10, 20_000) = 1000.0
+    control_rate_hz: Annotated[float, ranged(10, 20_000)] = 1000.0
     mapping_speed_mps: Speed = 0.5
-    time_limit_s: ranged(0.1, 36_000, description="per lap") = 120.0
-    off_line_limit_mm: ranged(1, 1000) = 60.0
-    calibration_s: ranged(0, 3600) = 0.2
+    time_limit_s: Annotated[float, ranged(0.1, 36_000, description="per lap")] = 120.0
+    off_line_limit_mm: Annotated[float, ranged(1, 1000)] = 60.0
+    calibration_s: Annotated[float, ranged(0, 3600)] = 0.2
     seeds: SeedsOrList = Field(1, description="a list of seeds, or a count (seeds 1..N)")
     min_pass_rate: float = Field(
         1.0, ge=0, le=1, description="the scenario passes at an offset when at least this fraction of its seeds pass "
@@ -481,7 +492,10 @@ class RunSpec(Strict):
 
 
 # --------------------------------------------------------------------------- specs
-SpecsSpec = specs_model(__name__)  # a section per registered spec (hil/specs.py; plugins: hil/spec_registry.py)
+if TYPE_CHECKING:  # built from the registry at import: a model of optional spec sections
+    SpecsSpec = Strict
+else:
+    SpecsSpec = specs_model(__name__)  # a section per registered spec (hil/specs.py; plugins: hil/spec_registry.py)
 
 
 # --------------------------------------------------------------------------- scenario

@@ -10,7 +10,7 @@ functions of arrays, tested on constructed traces.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import model_validator
@@ -37,8 +37,8 @@ __all__ = ["Verdict", "judge", "corner_response", "profile_violations", "right_a
 G = 9.81
 PHASE_NAMES = {"calibrate": "calibration", "mapping": "mapping lap", "fast": "fast lap"}
 CURVATURE_CHANGE_PER_M = 0.2  # |ΔK| above this (1/m; K of a 5 m radius) is a change of curvature
-MM = ranged(0, 1e6)  # a distance limit: up to the longest course (hil/limits.py)
-PCT = ranged(0, 100)
+MM = Annotated[float, ranged(0, 1e6)]  # a distance limit: up to the longest course (hil/limits.py)
+PCT = Annotated[float, ranged(0, 100)]
 
 
 @dataclass(frozen=True)
@@ -120,12 +120,12 @@ def right_angle_windows(track, window_m: float, min_window_m: float) -> list[tup
 
 class RightAngleOscillationSpec(Strict):
     dead_band_mm: MM = 2.0
-    max_sign_changes: ranged(0, 10_000, kind=int) = 1
+    max_sign_changes: Annotated[int, ranged(0, 10_000, kind=int)] = 1
     max_overshoot_mm: MM = 15.0
     max_settling_mm: MM = 500.0
-    window_mm: ranged(1, 1e6, description="longest window after a right angle") = 600.0
-    min_window_mm: ranged(1, 1e6, description="a shorter window (the next change of curvature "
-                                              "comes sooner) leaves the corner unjudged") = 150.0
+    window_mm: Annotated[float, ranged(1, 1e6, description="longest window after a right angle")] = 600.0
+    min_window_mm: Annotated[float, ranged(1, 1e6, description="a shorter window (the next change of curvature "
+                                                               "comes sooner) leaves the corner unjudged")] = 150.0
 
     @model_validator(mode="after")
     def _min_below_window(self) -> RightAngleOscillationSpec:
@@ -277,7 +277,7 @@ def velocity_profile(run: JudgedRun, p: VelocityProfileSpec):
 
 # --------------------------------------------------------------------------- laps
 class LapTimeSpec(Strict):
-    max_s: ranged(0, 36_000, lo_open=True) = 60.0
+    max_s: Annotated[float, ranged(0, 36_000, lo_open=True)] = 60.0
 
 
 @spec("lap_time", LapTimeSpec, Measurement("s", "s", "le", "max_s", better="lower"),
