@@ -12,6 +12,7 @@ import importlib
 import pkgutil
 import signal
 import sys
+from typing import NoReturn
 
 from hil import commands
 from hil.errors import HilError
@@ -21,7 +22,7 @@ COMMANDS = tuple(sorted(module.name for module in pkgutil.iter_modules(commands.
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
+    def error(self, message: str) -> NoReturn:  # one line, exit 2
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 

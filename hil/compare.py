@@ -392,11 +392,11 @@ def compare_run(base: dict, cand: dict, tolerances: Tolerances) -> tuple[list[De
     vb, vc = verdicts(base), verdicts(cand)
     changes = []
     for name in sorted(vb.keys() | vc.keys()):
-        b, c = vb.get(name), vc.get(name)
-        passed_b, passed_c = (b["passed"] if b else None), (c["passed"] if c else None)
+        vb_, vc_ = vb.get(name), vc.get(name)
+        passed_b, passed_c = (vb_["passed"] if vb_ else None), (vc_["passed"] if vc_ else None)
         if passed_b != passed_c:
-            changes.append(VerdictChange(key, name, passed_b, passed_c, c["value"] if c else None,
-                                         c["limit"] if c else None, (c or b)["unit"]))
+            changes.append(VerdictChange(key, name, passed_b, passed_c, vc_["value"] if vc_ else None,
+                                         vc_["limit"] if vc_ else None, (vc_ or vb_ or {})["unit"]))
     return deltas, changes
 
 
@@ -428,7 +428,8 @@ def _pass_rate(key: GroupKey, name: str, base: list, cand: list, seeds: list[int
     if not b or not c:
         return None
     p, regressed = rate_regressed(sum(b), len(b), sum(c), len(c), alpha)
-    flipped = fixed = ()
+    flipped: tuple[int, ...] = ()
+    fixed: tuple[int, ...] = ()
     if seeds is not None:
         flipped = tuple(s for s, x, y in zip(seeds, base, cand) if x is True and y is False)
         fixed = tuple(s for s, x, y in zip(seeds, base, cand) if x is False and y is True)
@@ -468,10 +469,10 @@ def compare_group(key: GroupKey, base: dict[int, dict], cand: dict[int, dict], t
     for name in sorted({n for q in qb + qc for n in q}):
         rule = tolerances.rule(name)
         if rule.worse != "ignore":
-            row = _quantity(key, name, rule, [q.get(name) for q in qb], [q.get(name) for q in qc], paired,
-                            seeds or [], alpha, test)
-            if row is not None:
-                group.quantities.append(row)
+            quantity = _quantity(key, name, rule, [q.get(name) for q in qb], [q.get(name) for q in qc], paired,
+                                 seeds or [], alpha, test)
+            if quantity is not None:
+                group.quantities.append(quantity)
     vb, vc = [verdicts(r) for r in b_runs], [verdicts(r) for r in c_runs]
     for name in sorted({n for v in vb + vc for n in v}):
         row = _pass_rate(key, name, [v.get(name, {}).get("passed") for v in vb],

@@ -234,7 +234,7 @@ class MappingBound:
         return None if n == 0 else 100.0 * float(np.sum(self.error_m[self.judged] <= self.bound_m[self.judged])) / n
 
 
-def evaluate_bound(outcome, map_xy: np.ndarray, half_width_m: float, dtheta_scale: float = 1.0,
+def evaluate_bound(outcome, map_xy: np.ndarray | None, half_width_m: float, dtheta_scale: float = 1.0,
                    mags: Magnitudes | None = None) -> tuple[MappingBound | None, str]:
     """The bound and actual error of every sample of the run's map, or ``(None, why)``."""
     scenario, trace, track = outcome.plan.loaded.scenario, outcome.trace, outcome.track

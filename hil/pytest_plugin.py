@@ -284,7 +284,8 @@ class ScenarioSeedsItem(pytest.Item):
         from hil.api import run_plan
         from hil.results import read_results
 
-        cached = _cached_record(self.config, f"{self.parent.nodeid}::{name}")
+        parent = self.parent.nodeid if self.parent is not None else ""
+        cached = _cached_record(self.config, f"{parent}::{name}")
         if cached.is_file():
             return read_results(cached)[0]
         return run_plan(plan).record

@@ -12,6 +12,7 @@ import difflib
 import os
 import re
 import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import UnionType
@@ -178,7 +179,7 @@ class _Loader(yaml.SafeLoader):
         self.depth = 0
         self.budget = budget
 
-    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node:
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node | None:
         self.budget.nodes += 1
         if self.budget.nodes > MAX_NODES or self.depth >= MAX_DEPTH:
             line = self.peek_event().start_mark.line + 1
@@ -278,7 +279,10 @@ class _Walker:
             return None
         self._active.add(id(node))
         try:
-            return self._mapping(node, path) if node.tag == _MAP_TAG else self._sequence(node, path)
+            if isinstance(node, yaml.MappingNode):
+                return self._mapping(node, path)
+            assert isinstance(node, yaml.SequenceNode)  # the only other tag let through above
+            return self._sequence(node, path)
         finally:
             self._active.discard(id(node))
 
@@ -510,7 +514,7 @@ def _clean_loc(loc: tuple[Any, ...], raw: Any, kind: str) -> FieldPath:
     return tuple(out)
 
 
-def _message(error: dict[str, Any], loc: FieldPath) -> str:
+def _message(error: Mapping[str, Any], loc: FieldPath) -> str:
     kind, value, ctx = error["type"], error.get("input"), error.get("ctx") or {}
     if kind == "extra_forbidden":
         return _unknown_key(str(loc[-1]), _allowed_keys(loc[:-1]))

@@ -91,7 +91,7 @@ class Verdict:
     def limit_text(self) -> str:
         if self.limit is None:
             return ""
-        if self.comparator == "range":
+        if isinstance(self.limit, tuple):  # the comparator is "range"
             low, high = self.limit
             return f"in [{low:.4g}, {self.quantity(high)}]"
         return f"{COMPARATOR_SIGNS[self.comparator]} {self.quantity(self.limit)}"
@@ -252,7 +252,7 @@ def specs_model(module: str = "hil.scenario") -> type[BaseModel]:
     Built once; ``module`` is where it lives as ``SpecsSpec`` (so that scenarios pickle)."""
     if _built:
         return _built[0]
-    fields = {d.name: (d.params | None, Field(None, description=d.judges))
+    fields: dict[str, Any] = {d.name: (d.params | None, Field(None, description=d.judges))
               for d in REGISTRY.values() if d.params is not None}
     model = create_model("SpecsSpec", __base__=Strict, __module__=module, __doc__="Limits of the specs a run must "
                          "meet; a spec left out is not judged.", **fields)

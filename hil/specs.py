@@ -10,7 +10,7 @@ functions of arrays, tested on constructed traces.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 from pydantic import model_validator
@@ -31,6 +31,9 @@ from hil.spec_registry import (
 )
 from hil.trace import PHASES
 
+if TYPE_CHECKING:  # the runner imports the scenario, which imports this module
+    from hil.runner import RunOutcome
+
 __all__ = ["Verdict", "judge", "corner_response", "profile_violations", "right_angle_windows",
            "SPEC_NAMES", "specs_model"]
 
@@ -45,7 +48,7 @@ PCT = Annotated[float, ranged(0, 100)]
 class JudgedRun:
     """What a spec function sees: the run's outcome and its evaluation."""
 
-    outcome: object  # hil.runner.RunOutcome
+    outcome: RunOutcome
     ev: RunEvaluation
 
     @property
@@ -148,7 +151,8 @@ def right_angle_oscillation(run: JudgedRun, p: RightAngleOscillationSpec):
     judged = [(c, end) for c, end in windows if end is not None]
     if not judged:
         return NotApplicable(f"no right angle has {p.min_window_mm:g} mm before the track's curvature changes")
-    worst = {"sign_changes": (-1, None), "overshoot_mm": (-1.0, None), "settling_mm": (-1.0, None)}
+    worst: dict[str, tuple[float, Any]] = {"sign_changes": (-1, None), "overshoot_mm": (-1.0, None),
+                                           "settling_mm": (-1.0, None)}
     reached = 0
     for c, end in judged:
         sel = (ev.lap_s >= c) & (ev.lap_s <= end)
@@ -166,7 +170,7 @@ def right_angle_oscillation(run: JudgedRun, p: RightAngleOscillationSpec):
     skipped = len(windows) - len(judged)
     detail = (f"{len(judged)} of {len(windows)} right angles judged, the others have less than "
               f"{p.min_window_mm:g} mm before the track's curvature changes") if skipped else ""
-    return {name: Measured(value, *where, detail=detail) for name, (value, where) in worst.items()}
+    return {name: Measured(value, where[0], where[1], detail=detail) for name, (value, where) in worst.items()}
 
 
 # --------------------------------------------------------------------------- the map
@@ -186,9 +190,10 @@ def mapping_error(run: JudgedRun, p: MappingErrorSpec):
     ev = run.ev
     if ev.mapping_error is None:
         return NotApplicable(ev.notes.get("mapping_error_mean_mm", NO_MAP))
-    err = ev.mapping_error
+    err, map_s, map_t = ev.mapping_error, ev.map_s, ev.map_t
+    assert map_s is not None and map_t is not None  # a map with its error has its points' s and t
     k = int(np.argmax(err))
-    return {"mean_mm": Measured(1e3 * err.mean()), "max_mm": Measured(1e3 * err[k], ev.map_s[k], ev.map_t[k])}
+    return {"mean_mm": Measured(1e3 * err.mean()), "max_mm": Measured(1e3 * err[k], map_s[k], map_t[k])}
 
 
 class ShapeErrorSpec(Strict):
@@ -266,7 +271,8 @@ def velocity_profile(run: JudgedRun, p: VelocityProfileSpec):
     fw = scenario.firmware
     lat, lon, i = profile_violations(ev.profile["s"], ev.profile["v"], ev.profile["k"],
                                      fw.corner_accel_mps2, fw.max_accel_mps2)
-    out = {"corner_ratio": Measured(lat, ev.profile["s"][i]), "accel_ratio": Measured(lon)}
+    out: dict[str, Measured | NotApplicable] = {"corner_ratio": Measured(lat, ev.profile["s"][i]),
+                                                "accel_ratio": Measured(lon)}
     if run.outcome.lap("fast"):
         friction = ev.max_lateral_accel_mps2 / (scenario.plant.tyre.mu_lateral * G)
         out["friction_ratio"] = Measured(friction, ev.max_lateral_accel_s)

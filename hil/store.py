@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -74,7 +75,8 @@ def save(report, store: Path, rerun: bool = True) -> Path:
         if rerun:
             record_run(report, stem.with_suffix(".rrd"))
         trace_path = stem.with_suffix(".npz")
-        np.savez_compressed(trace_path, **compact_trace(report))
+        arrays: dict[str, Any] = compact_trace(report)
+        np.savez_compressed(trace_path, **arrays)
         report.record["trace"] = str(trace_path)
         write_results(stem.with_suffix(".json"), [report.record], complete=True)
     except OSError as err:

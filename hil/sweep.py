@@ -66,11 +66,11 @@ def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None 
     if workers <= 1 or len(jobs) <= 1:
         try:
             for i, job in enumerate(jobs):
-                records[i] = run_job(job)
-                on_done(records[i])
+                records[i] = record = run_job(job)
+                on_done(record)
         except KeyboardInterrupt:
             raise SweepInterrupted([r for r in records if r is not None]) from None
-        return records
+        return _all(records)
     pool = multiprocessing.Pool(workers, initializer=_ignore_sigint)  # Ctrl-C is the parent's to handle
     try:
         for i, record in pool.imap_unordered(_indexed_job, enumerate(jobs)):
@@ -84,7 +84,12 @@ def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None 
         raise
     pool.close()
     pool.join()
-    return records
+    return _all(records)
+
+
+def _all(records: list[dict | None]) -> list[dict]:
+    """The records of a finished sweep: every slot is filled."""
+    return [r for r in records if r is not None]
 
 
 def _ignore_sigint() -> None:
@@ -125,12 +130,12 @@ def _on_dask(jobs: list[Job], scheduler: str, on_done) -> list[dict]:
         records: list[dict | None] = [None] * len(jobs)
         try:
             for future in dask_completed(futures, loop=client.loop):
-                records[index[future.key]] = future.result()
-                on_done(records[index[future.key]])
+                records[index[future.key]] = record = future.result()
+                on_done(record)
         except KeyboardInterrupt:
             client.cancel(futures)
             raise SweepInterrupted([r for r in records if r is not None]) from None
-        return records
+        return _all(records)
     finally:
         client.close()
 

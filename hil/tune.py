@@ -71,10 +71,11 @@ class OffsetResult:
 
     @property
     def improved(self) -> bool:
-        if self.best is None:
+        if self.best is None or self.best.lap_time_s is None:
             return False
-        return self.baseline is None or self.baseline.state != "complete" or \
-            self.best.lap_time_s < self.baseline.lap_time_s
+        base = self.baseline
+        return base is None or base.state != "complete" or base.lap_time_s is None or \
+            self.best.lap_time_s < base.lap_time_s
 
 
 def with_settings(loaded: LoadedScenario, params: dict[str, float]) -> LoadedScenario:
@@ -194,7 +195,8 @@ def gains_text(source: Path, out: Path, name: str, results: list[OffsetResult], 
     lines += ["schema_version: 1", f"name: {name}", f"extends: {extends}", "firmware:", "  gains_by_offset:"]
     entries = [r for r in results if r.best is not None]
     for r in entries:
-        values = ", ".join(f"{k}: {r.best.params[k]:.4g}" for k in SEARCH_SPACE)
+        params = r.best.params if r.best is not None else {}
+        values = ", ".join(f"{k}: {params[k]:.4g}" for k in SEARCH_SPACE)
         lines.append(f"    - {{offset_mm: {r.offset_mm:g}, {values}}}")
     if not entries:
         lines[-1] = "  gains_by_offset: []"

@@ -90,7 +90,9 @@ def run(args: argparse.Namespace) -> int:
                 frame.t_us = k * 1000
                 link.step_realtime(frame)
             link.finish_realtime()
-            rt = link.realtime.summary()
+            stats = link.realtime
+            assert stats is not None  # start_realtime() made it
+            rt = stats.summary()
             say(f"realtime {args.rate:g} Hz for {args.realtime_s:g} s: {rt['missed_deadlines']} missed "
                           f"deadlines; latency median {rt['median_ms']:.3f} ms, p99 {rt['p99_ms']:.3f} ms, "
                           f"max {rt['max_ms']:.3f} ms ({rt['replies']} replies)")

@@ -12,7 +12,7 @@ import sys
 
 from hil.errors import HilError
 from hil.link.board import FAULT_KINDS, BoardServer, Fault
-from hil.link.transport import CanTransport, SerialTransport
+from hil.link.transport import CanTransport, SerialTransport, Transport
 from hil.targets import make_target
 from hil.targets.can import CAN_REPLY_ID, CAN_REQUEST_ID
 from hil.targets.link import LinkTarget
@@ -36,6 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     faults = [Fault.parse(text) for text in args.fault]
+    transport: Transport
     if args.port:
         transport = SerialTransport(args.port, args.baud, args.pace)
     elif args.can:

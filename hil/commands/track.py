@@ -6,6 +6,7 @@ import argparse
 import math
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -100,7 +101,8 @@ def write_png(track: Track, name: str, path: Path) -> None:
     span = np.ptp(xy, axis=0).max()
     fig, ax = plt.subplots(figsize=(10, 8), dpi=120)
     limit = max(float(np.abs(k).max()), 1e-6)
-    lines = LineCollection(np.stack([xy[:-1], xy[1:]], axis=1), array=k, cmap="coolwarm",
+    segments: Any = np.stack([xy[:-1], xy[1:]], axis=1)  # an array of segments (the stubs say a Sequence)
+    lines = LineCollection(segments, array=k, cmap="coolwarm",
                            norm=Normalize(-limit, limit), linewidths=2.5, capstyle="round", zorder=2)
     ax.add_collection(lines)
     fig.colorbar(lines, cax=make_axes_locatable(ax).append_axes("right", size="3%", pad=0.15),

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 from device_models.frames import SensorFrame
 from firmware_ref.firmware import ReferenceFirmware
-from firmware_ref.interface import Firmware
+from firmware_ref.interface import Firmware, MapDump
 from hil.errors import HilError
 from hil.link import config_keys
 from hil.link import messages as m
@@ -74,17 +74,22 @@ class BoardServer:
         self._pending_config: dict[str, float] = {}
         self._config_error = ""       # the first refused entry of the CONFIG set being received
         self._telemetry = True
-        self._frame = SensorFrame(self.firmware.config.sensor_count)
+        self._frame = SensorFrame(self._sensor_count())
         self._unpack = m.sensor_unpacker(len(self._frame.adc))
         self._last_request: tuple[int, int] | None = None
         self._last_reply = b""
-        self._map = None
+        self._map: MapDump | None = None
         self.sensor_frames = 0
         self.silent = False
 
+    def _sensor_count(self) -> int:
+        # the Firmware contract names no ``config``; the firmwares served here keep the one they were reset with
+        count: int = self.firmware.config.sensor_count  # type: ignore[attr-defined]
+        return count
+
     def hello(self) -> m.Hello:
         fw = self.firmware
-        return m.Hello(fw.name, fw.version, fw.build_id, sensor_count=fw.config.sensor_count)
+        return m.Hello(fw.name, fw.version, fw.build_id, sensor_count=self._sensor_count())
 
     def boot(self) -> None:
         """A board says HELLO (sequence number 0) when it starts."""
@@ -142,11 +147,12 @@ class BoardServer:
             return encode_packet(m.ACK, seq)
         if msg_type == m.MAP_REQ:
             what, column, start = m.MAP_REQ_STRUCT.unpack(payload)
-            if what == m.MAP_REQ_INFO or self._map is None:
-                self._map = fw.export_map()
+            dump = self._map
+            if what == m.MAP_REQ_INFO or dump is None:
+                dump = self._map = fw.export_map()
             if what == m.MAP_REQ_INFO:
-                return encode_packet(m.MAP_INFO, seq, m.encode_map_info(self._map))
-            return encode_packet(m.MAP_DATA, seq, m.encode_map_data(self._map, column, start))
+                return encode_packet(m.MAP_INFO, seq, m.encode_map_info(dump))
+            return encode_packet(m.MAP_DATA, seq, m.encode_map_data(dump, column, start))
         return encode_packet(m.ERROR, seq, m.encode_text(m.ERR_BAD_MESSAGE, f"unknown message type {msg_type:#04x}"))
 
     @staticmethod
@@ -194,7 +200,7 @@ class BoardServer:
             reply = reply[:-2] + bytes((reply[-2] ^ 0x01 or 0x02,)) + reply[-1:]
         elif kind == "garbage":
             reply = bytes(self._rng.randrange(256) for _ in range(self._rng.randrange(16, 64))) + reply
-        elif kind == "delay":
+        elif fault is not None and kind == "delay":
             time.sleep(fault.arg / 1e3)
         self.transport.write(reply)
         if kind == "dup":

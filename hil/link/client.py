@@ -144,6 +144,7 @@ class BoardLink:
     def step_realtime(self, frame: SensorFrame) -> ActuatorFrame:
         """Real-time: wait for the tick, send, take whatever replies have arrived (zero-order hold)."""
         stats, now = self.realtime, time.perf_counter()
+        assert stats is not None, "start_realtime() first"
         while now < self._next_tick:  # replies are taken as they come, so latencies are not rounded to ticks
             self._collect_realtime(self._next_tick - now)
             now = time.perf_counter()
@@ -166,12 +167,14 @@ class BoardLink:
         return self._command
 
     def _collect_realtime(self, timeout_s: float) -> None:
+        stats = self.realtime
+        assert stats is not None, "start_realtime() first"
         self._fill_inbox(timeout_s)
         while self._inbox:
             msg_type, seq, payload = self._inbox.popleft()
             if msg_type == m.ACTUATOR and seq in self._sent_at:
                 self._last_reply_at = time.perf_counter()
-                self.realtime.latencies_s.append(self._last_reply_at - self._sent_at.pop(seq))
+                stats.latencies_s.append(self._last_reply_at - self._sent_at.pop(seq))
                 self._actuator(payload)
                 if seq == self._awaiting:
                     self._awaiting = None

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import asdict, dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -77,8 +78,9 @@ def decode_hello(payload: bytes) -> Hello:
         i += 1 + size
     if i > len(payload):
         raise ValueError("HELLO strings run past the payload")
-    return Hello(*texts, capabilities=caps, sensor_count=n, protocol_version=proto, frame_layout_version=layout,
-                 sensor_omit=omit)
+    name, version, build_id = texts
+    return Hello(name, version, build_id, capabilities=caps, sensor_count=n, protocol_version=proto,
+                 frame_layout_version=layout, sensor_omit=omit)
 
 
 # --------------------------------------------------------------------------- CONFIG
@@ -95,7 +97,7 @@ def config_values(config: FirmwareConfig) -> dict[str, float]:
 
 def config_from_values(values: dict[str, float]) -> FirmwareConfig:
     """The board's view of ``config_values``: unknown keys are ignored."""
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for key, value in values.items():
         kind = _FIELD_TYPES.get(key)
         if kind is None:

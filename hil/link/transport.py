@@ -10,7 +10,7 @@ from __future__ import annotations
 import select
 import socket
 import time
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from hil.errors import HilError
 
@@ -110,7 +110,8 @@ class SerialTransport:
                 return first + self._ser.read(self._ser.in_waiting) if first else b""
             if not select.select((self._fd,), (), (), timeout_s)[0]:
                 return b""
-            return self._ser.read(4096)
+            data: bytes = self._ser.read(4096)
+            return data
         except self._errors as err:
             raise PortLost(f"serial port {self.port}: {_reason(err)}") from None
 
@@ -125,7 +126,7 @@ class CanTransport:
     """A python-can bus: the packet stream cut into CAN (8 B) or CAN FD (64 B) frames on two identifiers."""
 
     def __init__(self, interface: str, channel: str, tx_id: int, rx_id: int, fd: bool = False,
-                 bitrate: int | None = None, **bus_kwargs) -> None:
+                 bitrate: int | None = None, **bus_kwargs: Any) -> None:
         import can
 
         self.name = f"can:{interface}:{channel}"

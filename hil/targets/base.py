@@ -4,9 +4,15 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from device_models.frames import ActuatorFrame, SensorFrame
 from hil.errors import HilError
+
+if TYPE_CHECKING:  # types only: the contract's records, not a dependency of every target
+    from firmware_ref.config import FirmwareConfig
+    from firmware_ref.interface import MapDump, Telemetry
+    from hil.link.client import LinkEvent
 
 
 @dataclass(frozen=True)
@@ -22,7 +28,7 @@ class Target(ABC):
     name: str = "target"
 
     @abstractmethod
-    def open(self, config) -> FirmwareIdentity:
+    def open(self, config: FirmwareConfig) -> FirmwareIdentity:
         """Reset the firmware with ``config`` (a ``FirmwareConfig``) and identify it."""
 
     @abstractmethod
@@ -35,18 +41,18 @@ class Target(ABC):
 
     @property
     @abstractmethod
-    def telemetry(self):
+    def telemetry(self) -> Telemetry:
         """The telemetry record of the last step."""
 
     @abstractmethod
-    def export_map(self):
+    def export_map(self) -> MapDump:
         """The map the firmware built (a ``MapDump``)."""
 
-    def link_events(self) -> list:
+    def link_events(self) -> list[LinkEvent]:
         """Faults the transport saw and recovered from (``hil.link.client.LinkEvent``); none in-process."""
         return []
 
-    def link_summary(self) -> dict:
+    def link_summary(self) -> dict[str, Any]:
         """A wire link's counters (and real-time statistics); empty in-process."""
         return {}
 

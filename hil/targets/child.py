@@ -89,7 +89,8 @@ class ChildTransport:
             return
         self._closed = True
         own = {self._pidfd} | ({self._rfd, self._wfd} if self._sock is None else set())
-        for fd in own - {None}:
-            os.close(fd)
+        for fd in own:
+            if fd is not None:
+                os.close(fd)
         if self._sock is not None:
             self._sock.close()

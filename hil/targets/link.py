@@ -20,7 +20,7 @@ from hil.link import budget
 from hil.link import messages as m
 from hil.link.client import BoardLink
 from hil.link.transport import Transport
-from hil.targets.base import FirmwareIdentity, Target
+from hil.targets.base import FirmwareIdentity, Target, TargetError
 
 LINK_OPTIONS = ("mode", "timeout_ms", "retries", "telemetry")
 
@@ -113,12 +113,18 @@ class LinkTarget(Target):
         elif text:
             raise HilError(text)
 
+    def _opened(self) -> BoardLink:
+        if self.link is None:
+            raise TargetError(f"--target {self.spec}: the target is not open")
+        return self.link
+
     def set_mode(self, mode: str) -> None:
-        if self.realtime and self.link.realtime is not None:
-            self.link.finish_realtime()
-        self.link.set_mode(mode)
+        link = self._opened()
+        if self.realtime and link.realtime is not None:
+            link.finish_realtime()
+        link.set_mode(mode)
         if self.realtime and mode != "idle":
-            self.link.start_realtime(self._rate_hz)
+            link.start_realtime(self._rate_hz)
 
     def step(self, frame):
         return self.link.step_realtime(frame) if self.realtime else self.link.step(frame)
@@ -128,7 +134,7 @@ class LinkTarget(Target):
         return self.link.telemetry
 
     def export_map(self) -> MapDump:
-        return self.link.download_map()
+        return self._opened().download_map()
 
     def link_events(self) -> list:
         return list(self.link.events) if self.link else []

@@ -32,7 +32,7 @@ def _import_file(path: Path, spec_text: str):
     if name in sys.modules:
         return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, resolved)
-    if spec is None:  # no loader for the suffix
+    if spec is None or spec.loader is None:  # no loader for the suffix
         raise HilError(f"--target {spec_text}: '{path}' is not a Python source file (.py)")
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module

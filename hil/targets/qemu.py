@@ -28,7 +28,7 @@ from urllib.parse import parse_qsl
 from hil.errors import HilError
 from hil.link import messages as m
 from hil.link.framing import Deframer, encode_packet
-from hil.link.transport import PortLost, SerialTransport
+from hil.link.transport import PortLost, SerialTransport, Transport
 from hil.targets.child import ChildTransport, start_child, stop_child
 from hil.targets.link import LINK_OPTIONS, LinkTarget
 
@@ -51,7 +51,7 @@ class QemuProcess:
         self._dir = tempfile.TemporaryDirectory(prefix="lf-qemu-")
         self._log_path = Path(self._dir.name) / "qemu.log"
         self.proc: subprocess.Popen | None = None
-        self.transport = None
+        self.transport: Transport | None = None
         try:
             self._start(qemu)
             if wait_for_board:
@@ -80,17 +80,17 @@ class QemuProcess:
                "-semihosting-config", "enable=on,target=native", "-kernel", str(self.elf)]
         with open(self._log_path, "wb") as log:
             try:
-                self.proc = start_child(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=log)
+                self.proc = proc = start_child(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=log)
             except OSError as err:
                 raise HilError(f"--target qemu: cannot start {qemu}: {err.strerror or err}") from None
-        self.transport = self._connect(d)
+        self.transport = self._connect(d, proc)
 
-    def _connect(self, d: Path):
+    def _connect(self, d: Path, proc: subprocess.Popen) -> Transport:
         deadline = time.monotonic() + BOOT_TIMEOUT_S
         name = f"qemu:{self.elf.name}"
         if self.chardev == "pipe":     # O_RDWR: opening never blocks, and QEMU's exit does not read as EOF
             rfd = os.open(d / "uart.out", os.O_RDWR)
-            return ChildTransport(name, rfd, os.open(d / "uart.in", os.O_RDWR), self.proc, self.exit_reason)
+            return ChildTransport(name, rfd, os.open(d / "uart.in", os.O_RDWR), proc, self.exit_reason)
         if self.chardev in ("unix", "tcp"):
             while True:
                 sock = socket.socket(socket.AF_UNIX if self.chardev == "unix" else socket.AF_INET)
@@ -103,7 +103,7 @@ class QemuProcess:
                     time.sleep(0.01)
             if self.chardev == "tcp":
                 sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            return ChildTransport(name, sock.fileno(), sock.fileno(), self.proc, self.exit_reason, sock)
+            return ChildTransport(name, sock.fileno(), sock.fileno(), proc, self.exit_reason, sock)
         while True:                    # pty: QEMU names it in its log
             found = re.search(rb"/dev/pts/\d+", self._log_path.read_bytes())
             if found:
@@ -112,7 +112,7 @@ class QemuProcess:
             time.sleep(0.01)
 
     def _check_alive(self, deadline: float, what: str) -> None:
-        if self.proc.poll() is not None:
+        if self.proc is None or self.proc.poll() is not None:
             raise HilError(f"--target qemu: {self.exit_reason()}, before {what} was up")
         if time.monotonic() > deadline:
             raise HilError(f"--target qemu: {what} not up within {BOOT_TIMEOUT_S:g} s")
@@ -122,25 +122,26 @@ class QemuProcess:
         firmware enables it are dropped), then let the answers to earlier probes drain."""
         deframer, probe = Deframer(), encode_packet(m.HELLO_REQ, PROBE_SEQ)
         deadline = time.monotonic() + BOOT_TIMEOUT_S
-        answered = False
+        answered, transport = False, self.transport
+        assert transport is not None, "_start() connects first"
         while not answered:
             if time.monotonic() > deadline:
                 raise HilError(f"--target qemu: {self.elf} did not answer HELLO within {BOOT_TIMEOUT_S:g} s "
                                f"(is it a board that speaks the rig's protocol on USART1?)")
-            self.transport.write(probe)
+            transport.write(probe)
             until = time.monotonic() + 0.2
             while not answered and time.monotonic() < until:
                 try:
-                    data = self.transport.read(0.05)
+                    data = transport.read(0.05)
                 except PortLost as err:
                     raise HilError(f"--target qemu: {err}") from None
                 answered = any(t == m.HELLO for t, _, _ in deframer.feed(data))
-        while self.transport.read(QUIET_S):
+        while transport.read(QUIET_S):
             pass
 
     def exit_reason(self) -> str:
         """Why QEMU exited: the firmware's fault handler (semihosting exit code), or QEMU's own error."""
-        code = self.proc.returncode
+        code = self.proc.returncode if self.proc is not None else None
         if code == EXIT_FAULT:
             return f"QEMU exited with code {code}: the firmware faulted (its fault handler ran)"
         if code == 0:

@@ -18,7 +18,9 @@ import signal
 import struct
 import subprocess
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import IO, Any
 from urllib.parse import parse_qsl
 
 import numpy as np
@@ -62,6 +64,10 @@ def make_sil_target(options: str = "") -> Target:
     return SilTarget(spec, library)
 
 
+def _not_open(*_: Any) -> None:
+    raise TargetError("--target sil: step before open")
+
+
 def reference_build() -> dict[str, Path]:
     """The reference controller's SIL build (``board/build/sil/``: the library and ``lf_sil_board``),
     brought up to date."""
@@ -87,7 +93,7 @@ class SilTarget(Target):
         self._in_buf, self._tel_buf = ffi.buffer(self._in), ffi.buffer(self._tel)
         self._error = ffi.new("char[]", 200)
         self._sil_step, self._sil_read_telemetry = lib.lf_sil_step, lib.lf_sil_read_telemetry
-        self._pack = None
+        self._pack: Callable[..., None] = _not_open
         self._cmd = ActuatorFrame()
         self._telemetry = Telemetry()
         self._frames = 0
@@ -204,38 +210,42 @@ class SilProcessTarget(LinkTarget):
         self.digest = file_digest(self.library)   # the child loads and checks it: the rig never runs its code
         self.board = built["lf_sil_board"]
         self.proc: subprocess.Popen | None = None
-        self._log = None
+        self._log: IO[bytes] | None = None
 
     def open_transport(self) -> ChildTransport:
         self._log = tempfile.TemporaryFile()
-        self.proc = start_child([str(self.board), str(self.library.resolve())], stdin=subprocess.PIPE,
-                                stdout=subprocess.PIPE, stderr=self._log, bufsize=0)
-        return ChildTransport(f"{self.spec} (process {self.proc.pid})", self.proc.stdout.fileno(),
-                              self.proc.stdin.fileno(), self.proc, self.exit_reason)
+        self.proc = proc = start_child([str(self.board), str(self.library.resolve())], stdin=subprocess.PIPE,
+                                       stdout=subprocess.PIPE, stderr=self._log, bufsize=0)
+        assert proc.stdout is not None and proc.stdin is not None  # both are pipes
+        return ChildTransport(f"{self.spec} (process {proc.pid})", proc.stdout.fileno(), proc.stdin.fileno(), proc,
+                              self.exit_reason)
 
     def open(self, config) -> FirmwareIdentity:
         identity = super().open(config)
         return FirmwareIdentity(identity.name, identity.version, f"{identity.build_id}+so.{self.digest}")
 
     def step(self, frame: SensorFrame) -> ActuatorFrame:
+        link = self._opened()
         try:
-            return self.link.step(frame)
+            return link.step(frame)
         except TargetError as err:
             if self.proc is None or self.proc.poll() is not None:
                 raise
             stop_child(self.proc)                   # alive but silent: an endless loop
             raise TargetError(f"{self.spec}: lf_sil_step did not return within {self._timeout_s * 1e3:g} ms "
-                              f"at frame {self.link.frames} (t = {frame.t_us * 1e-6:.3f} s): an endless loop? "
+                              f"at frame {link.frames} (t = {frame.t_us * 1e-6:.3f} s): an endless loop? "
                               f"The child process was stopped.") from err
 
     def exit_reason(self) -> str:
-        code = self.proc.returncode
+        code = self.proc.returncode if self.proc is not None else None
         if code is not None and code < 0:
             name = signal.Signals(-code).name
             return f"the library's process died of {name} ({signal.strsignal(-code)})"
         return f"the library's process exited with code {code}: {self._log_tail()}"
 
     def _log_tail(self) -> str:
+        if self._log is None:
+            return "(no output)"
         self._log.seek(0)
         lines = [line.strip() for line in self._log.read().decode(errors="replace").splitlines() if line.strip()]
         return lines[-1] if lines else "(no output)"
