@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import pkgutil
 import signal
 import sys
@@ -19,6 +20,45 @@ from hil.errors import HilError
 from hil.safe_read import visible
 
 COMMANDS = tuple(sorted(module.name for module in pkgutil.iter_modules(commands.__path__)))
+LOGGERS = ("hil", "device_models", "firmware_ref")  # the library's named loggers (logging.getLogger(__name__))
+
+
+class _StderrLines(logging.Handler):
+    """The library's log records as the CLI's own lines on stderr: ``hil: warning: …``, ``hil emulate: …``.
+
+    Writes to the ``sys.stderr`` of the moment (a test's capture too); INFO lines carry the command's name.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(logging.INFO)
+        self.command: str | None = None
+
+    def format(self, record: logging.LogRecord) -> str:
+        text = visible(record.getMessage())
+        if record.levelno >= logging.WARNING:
+            return f"hil: {record.levelname.lower()}: {text}"
+        return f"hil {self.command}: {text}" if self.command else f"hil: {text}"
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            sys.stderr.write(self.format(record) + "\n")
+            sys.stderr.flush()
+        except Exception:
+            self.handleError(record)
+
+
+_HANDLER = _StderrLines()
+
+
+def configure_logging(command: str | None) -> None:
+    """Route the library's loggers to stderr (once per process, however often ``main`` runs)."""
+    _HANDLER.command = command
+    for name in LOGGERS:
+        logger = logging.getLogger(name)
+        if _HANDLER not in logger.handlers:
+            logger.addHandler(_HANDLER)
+        if logger.level == logging.NOTSET or logger.level > logging.INFO:
+            logger.setLevel(logging.INFO)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -49,8 +89,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None) -> int:
     try:  # Ctrl-C while the command modules import (the first second) is an interruption too
+        configure_logging(None)
         parser = build_parser()
         args = parser.parse_args(argv)
+        configure_logging(args.command)
         if not getattr(args, "func", None):
             parser.print_help()
             return 2

@@ -18,10 +18,10 @@ a malformed request is ERROR 1, whatever the firmware raises ERROR 5.
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import random
 import struct
-import sys
 import time
 from dataclasses import dataclass
 
@@ -35,6 +35,7 @@ from hil.link.framing import Deframer, encode_packet
 from hil.link.transport import PortLost
 
 _TELEMETRY = m.LINK_PREFIX + "telemetry"
+log = logging.getLogger(__name__)
 MAX_DELAY_MS = 60_000.0     # a longer delay is a silent board: use ``silent``
 FAULT_KINDS = ("drop", "crc", "dup", "garbage", "delay", "reset", "silent", "exit")
 
@@ -207,7 +208,7 @@ class BoardServer:
             self.transport.write(reply)
 
     def _fatal(self, fault: Fault) -> str | None:
-        print(f"hil emulate: fault {fault.kind} at sensor frame {fault.frame}", file=sys.stderr)
+        log.info("fault %s at sensor frame %d", fault.kind, fault.frame)
         if fault.kind == "silent":
             self.silent = True
         elif fault.kind == "reset":

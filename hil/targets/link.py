@@ -9,9 +9,9 @@ Options follow the port after ``?``, e.g. ``serial:/dev/ttyACM0?baud=921600&mode
 
 from __future__ import annotations
 
+import logging
 import math
 import os
-import sys
 from urllib.parse import parse_qsl
 
 from firmware_ref.interface import MapDump
@@ -23,6 +23,7 @@ from hil.link.transport import Transport
 from hil.targets.base import FirmwareIdentity, Target, TargetError
 
 LINK_OPTIONS = ("mode", "timeout_ms", "retries", "telemetry")
+log = logging.getLogger(__name__)
 
 
 def split_options(spec: str, kind: str, known: tuple[str, ...]) -> tuple[str, dict[str, str]]:
@@ -108,8 +109,8 @@ class LinkTarget(Target):
         max_rate, link_text = limit
         text = budget.check(config.control_rate_hz, max_rate, link_text,
                             f"{cycle.down} B down + {cycle.up} B up" + (" (full duplex)" if self.realtime else ""))
-        if text and text.startswith("warning"):
-            print(f"hil: {text}", file=sys.stderr)
+        if text and text.startswith("warning: "):
+            log.warning("%s", text.removeprefix("warning: "))
         elif text:
             raise HilError(text)
 
