@@ -87,6 +87,9 @@ def record_run(report: RunReport, path: Path) -> Path:
     Separate from :func:`run_plan` so that a caller can keep a run's record before
     the (slower) recording is written, e.g. when Ctrl-C lands during the write.
     """
+    from hil.extras import require
+
+    require("rerun", "rerun", "the run's Rerun recording", "--no-rerun")
     from hil.recording import write_recording
 
     path = write_recording(report.outcome, report.evaluation, report.verdicts, Path(path))

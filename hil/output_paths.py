@@ -40,10 +40,15 @@ def check_output(option: str, path: Path | None, head: bytes | None = None) -> N
     """Fail before any work (exit 2, one line) when an output file cannot go where it is asked to.
 
     With ``head``, an existing file is replaced only if it begins so (one the rig wrote before):
-    a mistyped ``--json /etc/passwd`` must not destroy a file of another kind.
+    a mistyped ``--json /etc/passwd`` must not destroy a file of another kind. A Rerun
+    recording (``RRD_HEAD``) needs the ``rerun`` extra.
     """
     if path is None:
         return
+    if head == RRD_HEAD:
+        from hil.extras import require
+
+        require("rerun", "rerun", "--rerun" if option == "--rerun" else "the run's Rerun recording", "--no-rerun")
     if path.is_dir():
         raise HilError(f"{option}: '{path}' is a folder, expected a file name")
     if head is not None and path.is_file() and path.stat().st_size and not _begins_with(path, head):

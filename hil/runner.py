@@ -140,6 +140,10 @@ def execute(plan: RunPlan, track: Track | None = None, target: Target | None = N
     scenario = plan.loaded.scenario
     track = track or plan.loaded.track
     rng = np.random.default_rng(plan.seed)
+    if scenario.plant.kind == "fmu":
+        from hil.extras import require
+
+        require("fmpy", "fmu", "the FMU plant (plant.kind: fmu, --plant fmu)")
     world = make_world(plan.loaded, track, plan.offset_mm, rng)  # the Python plant, or an FMU
     target = target or make_target(plan.target)
     recorder = TraceRecorder()

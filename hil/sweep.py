@@ -109,10 +109,9 @@ def connect(scheduler: str):
     """A Dask client of the scheduler at ``scheduler``; one-line ``HilError`` when it cannot be reached."""
     if not SCHEDULER_ADDRESS.fullmatch(scheduler):
         raise HilError(f"--scheduler: '{scheduler}' is not a scheduler address (tcp://HOST:PORT or tls://HOST:PORT)")
-    try:
-        from distributed import Client
-    except ImportError:
-        raise HilError("--scheduler: dask.distributed is not installed (pip install 'dask[distributed]')") from None
+    from hil.extras import require
+
+    Client = require("distributed", "dask", "--scheduler").Client
     try:
         return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as err:

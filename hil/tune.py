@@ -22,7 +22,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from hil.errors import HilError
 from hil.runner import RunPlan
 from hil.scenario import TUNED_GAINS
 from hil.scenario_loader import LoadedScenario
@@ -43,10 +42,9 @@ SAMPLER_SEED = 0
 
 def optuna_module():
     """Optuna, or the one-line error that says which extra installs it."""
-    try:
-        import optuna
-    except ImportError:
-        raise HilError("hil tune needs Optuna: pip install 'lf-hil[tune]'") from None
+    from hil.extras import require
+
+    optuna = require("optuna", "tune", "hil tune")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     return optuna
 

@@ -17,6 +17,7 @@ import uuid
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
+from typing import Any
 
 from hil.errors import HilError
 from hil.output_paths import FMU_HEAD, check_output
@@ -47,7 +48,9 @@ def run_build(args: argparse.Namespace) -> int:
 
 def build_fmu(out: Path) -> Path:
     """Compile ``fmu/lf_plant`` into the FMU ``out``; :class:`HilError` if gcc or fmpy's validation fails."""
-    import fmpy  # ~0.2 s: not for every `hil` command (they are all imported to build the parser)
+    from hil.extras import require
+
+    fmpy: Any = require("fmpy", "fmu", "hil fmu build")  # ~0.2 s: not at import (every command is, for the parser)
     from fmpy.validation import validate_fmu
 
     out = Path(out)

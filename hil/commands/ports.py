@@ -11,7 +11,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from serial.tools.list_ports import comports
+    from hil.extras import require
+
+    comports = require("serial.tools.list_ports", "serial", "hil ports").comports
 
     ports = sorted(comports(), key=lambda p: p.device)
     for port in ports:

@@ -21,6 +21,9 @@ def register(sub) -> None:
 
 
 def main(args) -> int:
+    from hil.extras import require
+
+    require("matplotlib", "report", "hil report")
     runs = [run for source in args.results for run in load_runs(source)]
     if args.out.exists() and not args.out.is_dir():
         raise HilError(f"--out: '{args.out}' is not a folder")

@@ -54,6 +54,9 @@ def run_show(args: argparse.Namespace) -> int:
 
 def check_image_name(path: Path) -> None:
     """The file name's suffix picks the image format; one matplotlib cannot write is an error."""
+    from hil.extras import require
+
+    require("matplotlib", "report", "hil track show --out")
     from matplotlib.backend_bases import FigureCanvasBase
 
     formats = FigureCanvasBase.get_supported_filetypes()
@@ -149,8 +152,11 @@ def _draw_markers(ax, track: Track, span: float) -> None:
 
 def write_rrd(track: Track, name: str, path: Path) -> None:
     """A static Rerun recording: centreline coloured by curvature, markers, start, corners (y up on screen)."""
+    from hil.extras import require
+
+    require("matplotlib", "report", "hil track show --rerun")  # its colour map
+    rr = require("rerun", "rerun", "hil track show --rerun")
     import matplotlib
-    import rerun as rr
 
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APP_ID)

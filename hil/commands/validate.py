@@ -50,7 +50,10 @@ def check_plant(loaded: LoadedScenario | None) -> None:
         return
     import numpy as np
 
+    from hil.extras import require
     from hil.plant import make_world
+
+    require("fmpy", "fmu", "the FMU plant (plant.kind: fmu)")
 
     offset = loaded.scenario.robot.offsets_mm[0]
     make_world(loaded, loaded.track, offset, np.random.default_rng(0))

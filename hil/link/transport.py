@@ -58,7 +58,9 @@ class SerialTransport:
     """A pyserial port or URL (``/dev/ttyACM0``, ``/dev/pts/3``, ``socket://host:port``)."""
 
     def __init__(self, port: str, baud: int = 115200, pace: bool = False) -> None:
-        import serial
+        from hil.extras import require
+
+        serial = require("serial", "serial", f"serial port {port}")
 
         if baud <= 0:
             raise HilError(f"serial port {port}: baud rate {baud} must be > 0")
@@ -127,7 +129,9 @@ class CanTransport:
 
     def __init__(self, interface: str, channel: str, tx_id: int, rx_id: int, fd: bool = False,
                  bitrate: int | None = None, **bus_kwargs: Any) -> None:
-        import can
+        from hil.extras import require
+
+        can = require("can", "can", f"CAN bus {interface}:{channel}")
 
         self.name = f"can:{interface}:{channel}"
         self._can, self._tx_id, self._rx_id, self._fd = can, tx_id, rx_id, fd

@@ -38,13 +38,14 @@ class LabgridPlace:
     """One place, acquired: its serial port's URL, its power switch (if any), and ``release``."""
 
     def __init__(self, name: str, coordinator: str, spec: str) -> None:
-        try:
-            from labgrid import Target as LabgridTarget
-            from labgrid.factory import target_factory
-            from labgrid.remote.client import Error as LabgridError
-            from labgrid.remote.client import start_session
-        except ImportError:
-            raise HilError(f"--target {spec}: labgrid is not installed (pip install 'lf-hil[lab]')") from None
+        from hil.extras import require
+
+        require("labgrid.remote.client", "lab", f"--target {spec}")
+        from labgrid import Target as LabgridTarget
+        from labgrid.factory import target_factory
+        from labgrid.remote.client import Error as LabgridError
+        from labgrid.remote.client import start_session
+
         self.name, self.spec, self._error = name, spec, LabgridError
         quiet = logging.NullHandler()   # labgrid logs the failure to the root logger too: say it once, here
         logging.getLogger().addHandler(quiet)

@@ -109,10 +109,9 @@ void lf_sil_identify(const lf_sil *s, lf_sil_identity *out);
 
 
 def _ffi():
-    try:
-        import cffi
-    except ImportError:
-        raise HilError("--target sil needs cffi: pip install 'lf-hil[sil]'") from None
+    from hil.extras import require
+
+    cffi = require("cffi", "sil", "--target sil")
     ffi = cffi.FFI()
     ffi.cdef(CDEF)
     return ffi
