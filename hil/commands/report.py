@@ -35,6 +35,9 @@ def _located(run: dict, source: Path) -> dict:
 
 
 def main(args) -> int:
+    from hil.extras import require
+
+    require("matplotlib", "report", "hil report")
     runs = [_located(run, source) for source in args.results for run in load_runs(source)]
     if args.out.exists() and not args.out.is_dir():
         raise HilError(f"--out: '{args.out}' is not a folder")

@@ -6,6 +6,7 @@ import argparse
 import math
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -54,6 +55,9 @@ def run_show(args: argparse.Namespace) -> int:
 
 def check_image_name(path: Path) -> None:
     """The file name's suffix picks the image format; one matplotlib cannot write is an error."""
+    from hil.extras import require
+
+    require("matplotlib", "report", "hil track show --out")
     from matplotlib.backend_bases import FigureCanvasBase
 
     formats = FigureCanvasBase.get_supported_filetypes()
@@ -102,7 +106,8 @@ def write_png(track: Track, name: str, path: Path) -> None:
     span = np.ptp(xy, axis=0).max()
     fig, ax = plt.subplots(figsize=(10, 8), dpi=120)
     limit = max(float(np.abs(k).max()), CURVATURE_SPAN)
-    lines = LineCollection(list(np.stack([xy[:-1], xy[1:]], axis=1)), array=k, cmap="coolwarm",
+    segments: Any = np.stack([xy[:-1], xy[1:]], axis=1)  # an array of segments (the stubs say a Sequence)
+    lines = LineCollection(segments, array=k, cmap="coolwarm",
                            norm=Normalize(-limit, limit), linewidths=2.5, capstyle="round", zorder=2)
     ax.add_collection(lines)
     fig.colorbar(lines, cax=make_axes_locatable(ax).append_axes("right", size="3%", pad=0.15),
@@ -163,8 +168,11 @@ def _draw_markers(ax, track: Track, span: float) -> None:
 
 def write_rrd(track: Track, name: str, path: Path) -> None:
     """A static Rerun recording: centreline coloured by curvature, markers, start, corners (y up on screen)."""
+    from hil.extras import require
+
+    require("matplotlib", "report", "hil track show --rerun")  # its colour map
+    rr = require("rerun", "rerun", "hil track show --rerun")
     import matplotlib
-    import rerun as rr
 
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APP_ID)

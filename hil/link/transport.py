@@ -10,7 +10,7 @@ from __future__ import annotations
 import select
 import socket
 import time
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from hil.errors import HilError
 
@@ -58,7 +58,9 @@ class SerialTransport:
     """A pyserial port or URL (``/dev/ttyACM0``, ``/dev/pts/3``, ``socket://host:port``)."""
 
     def __init__(self, port: str, baud: int = 115200, pace: bool = False) -> None:
-        import serial
+        from hil.extras import require
+
+        serial = require("serial", "serial", f"serial port {port}")
 
         if baud <= 0:
             raise HilError(f"serial port {port}: baud rate {baud} must be > 0")
@@ -110,7 +112,8 @@ class SerialTransport:
                 return first + self._ser.read(self._ser.in_waiting) if first else b""
             if not select.select((self._fd,), (), (), timeout_s)[0]:
                 return b""
-            return self._ser.read(4096)
+            data: bytes = self._ser.read(4096)
+            return data
         except self._errors as err:
             raise PortLost(f"serial port {self.port}: {_reason(err)}") from None
 
@@ -125,8 +128,10 @@ class CanTransport:
     """A python-can bus: the packet stream cut into CAN (8 B) or CAN FD (64 B) frames on two identifiers."""
 
     def __init__(self, interface: str, channel: str, tx_id: int, rx_id: int, fd: bool = False,
-                 bitrate: int | None = None, **bus_kwargs) -> None:
-        import can
+                 bitrate: int | None = None, **bus_kwargs: Any) -> None:
+        from hil.extras import require
+
+        can = require("can", "can", f"CAN bus {interface}:{channel}")
 
         self.name = f"can:{interface}:{channel}"
         self._can, self._tx_id, self._rx_id, self._fd = can, tx_id, rx_id, fd

@@ -9,9 +9,9 @@ Options follow the port after ``?``, e.g. ``serial:/dev/ttyACM0?baud=921600&mode
 
 from __future__ import annotations
 
+import logging
 import math
 import os
-import sys
 from urllib.parse import parse_qsl
 
 from firmware_ref.interface import MapDump
@@ -20,9 +20,10 @@ from hil.link import budget
 from hil.link import messages as m
 from hil.link.client import BoardLink
 from hil.link.transport import Transport
-from hil.targets.base import FirmwareIdentity, Target
+from hil.targets.base import FirmwareIdentity, Target, TargetError
 
 LINK_OPTIONS = ("mode", "timeout_ms", "retries", "telemetry")
+log = logging.getLogger(__name__)
 
 
 def split_options(spec: str, kind: str, known: tuple[str, ...]) -> tuple[str, dict[str, str]]:
@@ -108,17 +109,23 @@ class LinkTarget(Target):
         max_rate, link_text = limit
         text = budget.check(config.control_rate_hz, max_rate, link_text,
                             f"{cycle.down} B down + {cycle.up} B up" + (" (full duplex)" if self.realtime else ""))
-        if text and text.startswith("warning"):
-            print(f"hil: {text}", file=sys.stderr)
+        if text and text.startswith("warning: "):
+            log.warning("%s", text.removeprefix("warning: "))
         elif text:
             raise HilError(text)
 
+    def _opened(self) -> BoardLink:
+        if self.link is None:
+            raise TargetError(f"--target {self.spec}: the target is not open")
+        return self.link
+
     def set_mode(self, mode: str) -> None:
-        if self.realtime and self.link.realtime is not None:
-            self.link.finish_realtime()
-        self.link.set_mode(mode)
+        link = self._opened()
+        if self.realtime and link.realtime is not None:
+            link.finish_realtime()
+        link.set_mode(mode)
         if self.realtime and mode != "idle":
-            self.link.start_realtime(self._rate_hz)
+            link.start_realtime(self._rate_hz)
 
     def step(self, frame):
         return self.link.step_realtime(frame) if self.realtime else self.link.step(frame)
@@ -128,7 +135,7 @@ class LinkTarget(Target):
         return self.link.telemetry
 
     def export_map(self) -> MapDump:
-        return self.link.download_map()
+        return self._opened().download_map()
 
     def link_events(self) -> list:
         return list(self.link.events) if self.link else []
