@@ -8,10 +8,14 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from device_models.frames import ActuatorFrame, SensorFrame
+
+if TYPE_CHECKING:
+    from firmware_ref.config import FirmwareConfig
 
 MODES = ("idle", "calibrate", "mapping", "fast")
 
@@ -88,7 +92,7 @@ class Firmware(ABC):
     telemetry: Telemetry
 
     @abstractmethod
-    def reset(self, config) -> None:
+    def reset(self, config: FirmwareConfig) -> None:
         """Start over with ``config`` (a ``FirmwareConfig``): mode idle, no map, uncalibrated."""
 
     @abstractmethod

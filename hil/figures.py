@@ -7,8 +7,9 @@ from pathlib import Path
 
 def pyplot():
     """``matplotlib.pyplot`` on the Agg backend (imported late: most commands draw nothing)."""
-    import matplotlib
+    from hil.extras import require
 
+    matplotlib = require("matplotlib", "report", "drawing figures")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
