@@ -3,7 +3,9 @@
 #
 #   make -C board            # = all: host + qemu
 #   make -C board host       # host/liblf_controller.so (ctypes tests), host/lf_board (the board on a pty/stdio)
-#   make -C board qemu       # qemu/lf_board.elf (the board on USART1), qemu/lf_echo.elf (raw UART echo)
+#   make -C board qemu       # qemu/lf_board.elf (the board on USART1), qemu/lf_echo.elf (raw UART echo),
+#                            # qemu/lf_board_semihost.elf, qemu/lf_echo_semihost.elf (the same over semihosting)
+#   make -C board qemu CFLAGS_EXTRA=-DLF_STEP_COST   # the QEMU boards time the controller's step (step_cost.h)
 #   make -C board sil        # sil/liblf_controller_sil.so (the controller to the SIL ABI, sil/lf_sil.h),
 #                            # sil/lf_sil_board (any SIL library as a board on stdio or a pty)
 #   make -C board BUILD=/tmp/x qemu CFLAGS_EXTRA=-DLF_FAULT_SILENT_AFTER=500   # a board that hangs
@@ -50,6 +52,9 @@ ARM_ARCH    := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_CFLAGS  := $(COMMON) $(ARM_ARCH) -ffunction-sections -fdata-sections -fno-common \
                -DLF_MAP_CAPACITY=$(LF_MAP_CAPACITY_QEMU) -DLF_SEMIHOSTING -I$(QEMU_DIR) \
                -DLF_BUILD_ID='"$(BUILD_ID)-f405"'
+# the byte stream over semihosting (board/qemu/semihost.c) instead of USART1; build id -f405sh
+ARM_SH_CFLAGS := $(filter-out -DLF_BUILD_ID=%,$(ARM_CFLAGS)) -DLF_CHANNEL_SEMIHOST \
+               -DLF_BUILD_ID='"$(BUILD_ID)-f405sh"'
 ARM_LDFLAGS := $(ARM_ARCH) -nostartfiles --specs=nano.specs -T$(QEMU_DIR)/stm32f405.ld \
                -Wl,--gc-sections -Wl,--no-warn-rwx-segments
 
@@ -88,19 +93,34 @@ simple-board:
 	$(MAKE) -f $(HERE)host/Makefile BUILD=$(abspath $(BUILD))/host
 
 # ------------------------------------------------------------------ QEMU netduinoplus2 (STM32F405)
-QEMU_BASE := $(QEMU_DIR)/startup.c $(QEMU_DIR)/usart.c
+QEMU_BASE := $(QEMU_DIR)/startup.c $(QEMU_DIR)/usart.c $(QEMU_DIR)/semihost.c
+QEMU_HDR  := $(QEMU_DIR)/usart.h $(QEMU_DIR)/semihost.h $(QEMU_DIR)/stm32f405.ld
+# LF_STEP_COST: the step timer, wrapped around the controller's calls (the controller is unchanged)
+ifneq ($(findstring -DLF_STEP_COST,$(CFLAGS_EXTRA)),)
+BOARD_COST := $(QEMU_DIR)/step_cost.c -Wl,--wrap=lf_controller_step,--wrap=lf_controller_set_mode
+endif
+BOARD_DEPS := $(QEMU_BASE) $(QEMU_HDR) $(QEMU_DIR)/step_cost.c $(QEMU_DIR)/step_cost.h $(CTRL_SRC) $(CTRL_HDR) \
+              $(APP_SRC) $(APP_HDR) $(DEPS_ALL)
+ECHO_DEPS  := $(QEMU_BASE) $(QEMU_HDR) $(QEMU_DIR)/echo_main.c $(DEPS_ALL)
 
-qemu: $(BUILD)/qemu/lf_board.elf $(BUILD)/qemu/lf_echo.elf
+qemu: $(BUILD)/qemu/lf_board.elf $(BUILD)/qemu/lf_echo.elf $(BUILD)/qemu/lf_board_semihost.elf \
+      $(BUILD)/qemu/lf_echo_semihost.elf
 
-$(BUILD)/qemu/lf_board.elf: $(QEMU_BASE) $(CTRL_SRC) $(CTRL_HDR) $(APP_SRC) $(APP_HDR) $(QEMU_DIR)/usart.h \
-		$(QEMU_DIR)/stm32f405.ld $(DEPS_ALL)
+$(BUILD)/qemu/lf_board.elf: $(BOARD_DEPS)
 	@mkdir -p $(@D)
-	$(ARM_CC) $(ARM_CFLAGS) $(ARM_LDFLAGS) -o $@ $(QEMU_BASE) $(CTRL_SRC) $(APP_SRC) -lm
+	$(ARM_CC) $(ARM_CFLAGS) $(ARM_LDFLAGS) -o $@ $(QEMU_BASE) $(CTRL_SRC) $(APP_SRC) $(BOARD_COST) -lm
 
-$(BUILD)/qemu/lf_echo.elf: $(QEMU_BASE) $(QEMU_DIR)/echo_main.c $(QEMU_DIR)/usart.h $(QEMU_DIR)/stm32f405.ld \
-		$(DEPS_ALL)
+$(BUILD)/qemu/lf_board_semihost.elf: $(BOARD_DEPS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(ARM_SH_CFLAGS) $(ARM_LDFLAGS) -o $@ $(QEMU_BASE) $(CTRL_SRC) $(APP_SRC) $(BOARD_COST) -lm
+
+$(BUILD)/qemu/lf_echo.elf: $(ECHO_DEPS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(ARM_CFLAGS) $(ARM_LDFLAGS) -o $@ $(QEMU_BASE) $(QEMU_DIR)/echo_main.c
+
+$(BUILD)/qemu/lf_echo_semihost.elf: $(ECHO_DEPS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(ARM_SH_CFLAGS) $(ARM_LDFLAGS) -o $@ $(QEMU_BASE) $(QEMU_DIR)/echo_main.c
 
 clean:
 	rm -rf $(BUILD)

@@ -1,7 +1,10 @@
 /*
  * The board: lfproto (board/lfproto) + the controller (board/controller) on one byte stream.
- * The same main builds for the STM32F405 under QEMU (USART1, board/qemu/usart.c) and, with
- * LF_HOST, for the host: stdin/stdout, or the serial port / pty given as the argument.
+ * The same main builds for the STM32F405 under QEMU (USART1, board/qemu/usart.c; with
+ * LF_CHANNEL_SEMIHOST the stream goes over semihosting instead, board/qemu/semihost.c, a block
+ * per call) and, with LF_HOST, for the host: stdin/stdout, or the serial port / pty given as the
+ * argument. Only the byte transport differs: the same lfproto and controller code runs on each.
+ * LF_STEP_COST (QEMU builds): the controller's step timed on the emulated core (step_cost.c).
  *
  * Faults for the rig's tests (compile time): LF_FAULT_SILENT_AFTER=N — after N sensor frames
  * the board stops answering, like a firmware that hangs; LF_FAULT_CRASH_AFTER=N — it executes
@@ -85,8 +88,6 @@ static int open_hal(int argc, char **argv, fds *f)
     return 0;
 }
 #else
-#include "usart.h"
-
 #ifdef LF_FAULT_SILENT_AFTER
 static void hang(void)
 {
@@ -94,6 +95,26 @@ static void hang(void)
         __asm__ volatile("wfi");
 }
 #endif
+#ifdef LF_STEP_COST
+#include "step_cost.h"
+#endif
+
+#ifdef LF_CHANNEL_SEMIHOST
+#include "semihost.h"
+
+static int semihost_hal_read(void *ctx, uint8_t *buf, int max)
+{
+    (void)ctx;
+    return semihost_read(buf, max);    /* blocks until bytes are in; −1 once the rig has closed the stream */
+}
+
+static int semihost_hal_write(void *ctx, const uint8_t *buf, int len)
+{
+    (void)ctx;
+    return semihost_write(buf, len);
+}
+#else
+#include "usart.h"
 
 static int usart_read(void *ctx, uint8_t *buf, int max)
 {
@@ -111,6 +132,7 @@ static int usart_hal_write(void *ctx, const uint8_t *buf, int len)
     usart_write(buf, (size_t)len);
     return len;
 }
+#endif
 #endif
 
 static void serve(lfp_hal hal)
@@ -143,8 +165,17 @@ int main(int argc, char **argv)
 #else
 int main(void)
 {
+#ifdef LF_STEP_COST
+    step_cost_init();
+#endif
+#ifdef LF_CHANNEL_SEMIHOST
+    if (semihost_open() != 0)
+        return 1;
+    serve((lfp_hal){ semihost_hal_read, semihost_hal_write, 0 });   /* returns when the rig closes */
+#else
     usart_init();
     serve((lfp_hal){ usart_read, usart_hal_write, 0 });
+#endif
     return 0;
 }
 #endif
