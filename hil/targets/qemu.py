@@ -322,7 +322,7 @@ def parse_step_cost(log: str) -> dict:
                                        "instructions_max": v["max"] * per_tick}
         elif kind == "set_mode":
             set_mode.setdefault(MODES[v["mode"]], []).append(v["ticks"] * per_tick)
-    if not steps:
+    if not steps or per_tick is None:
         return {}
     return {"steps": steps, "set_mode_instructions_max": {k: max(x) for k, x in set_mode.items()},
             "ticks_per_instruction": 1.0 / per_tick}
@@ -337,7 +337,11 @@ def describe_step_cost(cost: dict) -> str:
             shares = ", ".join(f"{s['instructions_max'] / (hz * 1e-3):.1%} at {hz / 1e6:.0f} MHz"
                                for _, hz in MCU_CLOCKS_HZ)
             parts.append(f"{mode} {s['instructions_mean']:,.0f} mean, {s['instructions_max']:,.0f} max "
-                         f"({s['steps']} steps; max = {shares} of 1 ms at 1 cycle per instruction)")
+                         f"({s['steps']} steps; the max is {shares} of a 1 ms tick)")
+    text = ("the controller's step on the emulated Cortex-M4 (-icount shift=0; instructions, at one "
+            "cycle each): " + "; ".join(parts))
     plan = cost["set_mode_instructions_max"].get("fast")
-    text = "the controller's step on the emulated Cortex-M4 (-icount shift=0), instructions: " + "; ".join(parts)
-    return text + (f"; planning the fast lap (set_mode fast) {plan:,.0f}" if plan is not None else "")
+    if plan is not None:
+        text += (f"; planning the fast lap (set_mode fast) {plan:,.0f}, "
+                 + ", ".join(f"{plan / hz * 1e3:.1f} ms at {hz / 1e6:.0f} MHz" for _, hz in MCU_CLOCKS_HZ))
+    return text
