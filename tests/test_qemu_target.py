@@ -299,7 +299,8 @@ def test_ctrl_c_in_hil_run_stops_qemu(builds, channel):
     """SIGINT to ``hil run`` mid-lap (as Ctrl-C in a terminal): exit 130, QEMU gone. (On the
     semihosting channel QEMU's vCPU sits in a blocking SYS_READ: the rig closes its stdin.)"""
     elf, spec = elf_and_spec(builds, "board", channel)
-    proc = subprocess.Popen([sys.executable, "-m", "hil.cli", "run", str(SHORT), "--target", f"qemu:{spec}",
+    long_run = ROOT / "scenarios" / "default.yaml"   # 32 s simulated: still running when the signal comes
+    proc = subprocess.Popen([sys.executable, "-m", "hil.cli", "run", str(long_run), "--target", f"qemu:{spec}",
                              "--no-rerun"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     try:
         deadline = time.monotonic() + 30
