@@ -238,8 +238,11 @@ def test_json_has_every_documented_field_and_one_run_per_offset_and_seed(tmp_pat
         assert math.isclose(spec["mapping_error", "mean_mm"]["value"], m["mapping_error_mean_mm"])
         assert spec["mapping_error", "max_mm"]["where_s_m"] is not None
     assert not list(tmp_path.rglob("*.rrd")) and not (tmp_path / "out").exists()  # --no-rerun: no recording
-    # the printed tables agree with the file: one PASS table per run
-    assert r.stdout.count("short-both[") == 4
+    # the printed lines agree with the file: one PASS line per passing run (no table: -v gives them), a summary
+    lines = r.stdout.splitlines()
+    assert [line.split(":")[0] for line in lines if line.startswith("PASS  ")] == [
+        f"PASS  l={o} mm, seed {s}" for o in (100, 150) for s in (1, 2)]
+    assert "short-both[" not in r.stdout and lines[-1] == "4 runs: 4 passed, 0 failed"
     assert len({json.dumps(run["metrics"], sort_keys=True) for run in runs}) == 4  # every run is its own
 
 

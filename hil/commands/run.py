@@ -7,9 +7,8 @@ from pathlib import Path
 
 from rich.console import Console
 from rich.markup import escape
-from rich.table import Table
 
-from hil import feasibility
+from hil import feasibility, numbers, terminal
 from hil.api import RunInterrupted, RunReport, record_run, run_plan, with_track
 from hil.errors import HilError
 from hil.output_paths import RESULTS_HEAD, RRD_HEAD, check_output, default_output
@@ -45,6 +44,8 @@ def register(sub) -> None:
     rec = p.add_mutually_exclusive_group()
     rec.add_argument("--rerun", type=Path, metavar="FILE", help="recording path (.rrd); several runs get a suffix")
     rec.add_argument("--no-rerun", action="store_true", help="do not write Rerun recordings")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="several runs: every run's verdict table (default: a line per run, tables of failing runs)")
     p.set_defaults(func=main)
 
 
@@ -82,35 +83,68 @@ def plans_from_args(args) -> list[RunPlan]:
     return plans
 
 
-def verdict_table(report: RunReport) -> Table:
+VERDICT_HEADERS = ("spec", "value", "limit", "where", "verdict")
+
+
+def verdict_rows(report: RunReport) -> list[list[str]]:
+    """One row per verdict: the value with its quantity's digits, the limit, where, PASS/FAIL/n/a."""
+    rows = []
+    for v in report.verdicts:
+        rows.append([escape(f"{v.name}.{v.measurement}"),
+                     numbers.verdict_value(v.value, v.limit, v.unit, v.comparator) if v.applicable else "",
+                     numbers.verdict_limit(v.limit, v.unit, v.comparator), numbers.where(v.where_s_m, v.where_t_s),
+                     VERDICT_STYLE[v.result]])
+    return rows
+
+
+def verdict_title(report: RunReport) -> str:
     plan, outcome = report.outcome.plan, report.outcome
     status = "PASS" if report.passed else "FAIL"
-    # escape: the label's "[l=125mm,seed=1,ref]" is not rich markup
-    table = Table(title=escape(f"{plan.label}  {status}  ({outcome.identity.name} {outcome.identity.version})"),
-                  title_justify="left")
-    table.add_column("spec", no_wrap=True)
-    for col in ("value", "limit", "where", "verdict"):
-        table.add_column(col, justify="right" if col in ("value", "limit") else "left", no_wrap=True)
-    for v in report.verdicts:
-        where = f"s={v.where_s_m:.2f} m" if v.where_s_m is not None else ""
-        if v.where_t_s is not None:
-            where += f" t={v.where_t_s:.2f} s"
-        table.add_row(f"{v.name}.{v.measurement}", v.value_text() if v.applicable else "", v.limit_text(), where,
-                      VERDICT_STYLE[v.result])
-    return table
+    return f"{plan.label}  {status}  ({outcome.identity.name} {outcome.identity.version})"
+
+
+def verdict_table(report: RunReport):
+    """The run's verdict table as a rich table (``print_verdicts`` switches it to a vertical layout
+    when the console is too narrow)."""
+    return terminal.table(verdict_title(report), VERDICT_HEADERS, verdict_rows(report), right=("value", "limit"))
+
+
+def print_verdicts(console: Console, report: RunReport) -> None:
+    """The run's verdict table (vertical when the console is too narrow for it), then the details."""
+    terminal.print_table(console, verdict_title(report), VERDICT_HEADERS, verdict_rows(report),
+                         right=("value", "limit"), lead=VERDICT_HEADERS.index("verdict"),
+                         bare=("value", "limit", "where"))
+    for name, detail in dict.fromkeys((v.name, v.detail) for v in report.verdicts if v.detail):
+        console.print(escape(f"  {name}: {detail}"))
+
+
+def run_line(report: RunReport) -> str:
+    """One line of a passing run among several: PASS, offset and seed, the verdict counts, sim and wall time."""
+    verdicts, plan = report.verdicts, report.outcome.plan
+    counts = [f"{sum(v.result == r for v in verdicts)} {word}" for r, word in
+              (("PASS", "passed"), ("FAIL", "failed"), ("n/a", "n/a")) if any(v.result == r for v in verdicts)]
+    timing = report.record["timing"]
+    return (f"{'PASS' if report.passed else 'FAIL'}  l={plan.offset_mm:g} mm, seed {plan.seed}: "
+            f"specs {', '.join(counts)}; {numbers.number(timing['sim_time_s'], 's')} s simulated, "
+            f"{numbers.number(timing['wall_time_s'], 's')} s wall")
 
 
 def main(args) -> int:
     plans = plans_from_args(args)
     for warning in feasibility.warnings(plans[0].loaded, [plan.offset_mm for plan in plans]):
         print(f"{args.scenario}: warning: {warning}", file=sys.stderr)
-    console = Console(width=None if sys.stdout.isatty() else 110)
+    console = terminal.console()
+    several = len(plans) > 1
+    if several:
+        console.print(escape(f"{numbers.plural(len(plans), 'run')} of {plans[0].loaded.scenario.name} on "
+                             f"{args.target}" + ("" if args.verbose else " (verdicts of failing runs; -v: of all)")))
     records = []
+    recordings: list[Path] = []
     complete = False
     try:
         for plan in plans:
             recorded_in_store = args.store is not None and args.rerun is None
-            rec = None if args.no_rerun or recorded_in_store else recording_path(plan, args.rerun, len(plans) > 1)
+            rec = None if args.no_rerun or recorded_in_store else recording_path(plan, args.rerun, several)
             try:
                 report = run_plan(plan)
             except RunInterrupted as stop:  # keep the interrupted run's record (and recording)
@@ -124,12 +158,16 @@ def main(args) -> int:
             if args.store is not None and not report.outcome.interrupted:
                 save(report, args.store, rerun=recorded_in_store and not args.no_rerun)
                 rec = report.recording
-            console.print(verdict_table(report))
-            for name, detail in dict.fromkeys((v.name, v.detail) for v in report.verdicts if v.detail):
-                console.print(escape(f"  {name}: {detail}"), soft_wrap=True)
-            timing = report.record["timing"]
-            console.print(f"  {timing['steps']} steps, {timing['sim_time_s']:.2f} s simulated in "
-                          f"{timing['wall_time_s']:.2f} s wall" + (escape(f", recording {rec}") if rec else ""))
+            if rec:
+                recordings.append(Path(rec))
+            if several and report.passed and not args.verbose:
+                console.print(escape(run_line(report)), style="green" if console.is_terminal else None)
+            else:
+                print_verdicts(console, report)
+                timing = report.record["timing"]
+                console.print(f"  {timing['steps']} steps, {numbers.number(timing['sim_time_s'], 's')} s simulated "
+                              f"in {numbers.number(timing['wall_time_s'], 's')} s wall"
+                              + (escape(f", recording {rec}") if rec else ""))
             realtime = report.outcome.link_summary.get("realtime")
             if realtime:
                 console.print(f"  real time: {realtime['replies']} replies to {report.outcome.link_summary['frames']} "
@@ -145,7 +183,17 @@ def main(args) -> int:
                 write_results(args.json, records, complete)
             except OSError as err:
                 raise HilError(f"--json: cannot write '{args.json}': {err.strerror or err}") from None
-    return 0 if print_seed_verdicts(console, records, plans[0].loaded.scenario.run.min_pass_rate) else 1
+    ok = print_seed_verdicts(console, records, plans[0].loaded.scenario.run.min_pass_rate)
+    if several and len(recordings) > 1:
+        console.print(escape(f"recordings: {len(recordings)} in {_common_folder(recordings)}"))
+    console.print(escape(terminal.summary_line(records)), style=None if ok else "red")
+    return 0 if ok else 1
+
+
+def _common_folder(paths: list[Path]) -> Path:
+    import os
+
+    return Path(os.path.commonpath([str(p.parent) for p in paths]))
 
 
 def print_seed_verdicts(console: Console, records: list[dict], min_pass_rate: float) -> bool:
@@ -154,5 +202,5 @@ def print_seed_verdicts(console: Console, records: list[dict], min_pass_rate: fl
     verdicts = judge_seeds(records, min_pass_rate)
     for v in verdicts:
         if len(v.seeds) > 1 or min_pass_rate < 1:
-            console.print(escape(v.describe()), style=None if v.ok else "red", soft_wrap=True)
+            console.print(escape(v.describe()), style=None if v.ok else "red")
     return all(v.ok for v in verdicts)
