@@ -305,6 +305,9 @@ def lap_completed(run: JudgedRun, p: None):
     last = outcome.laps[-1] if outcome.laps else None
     reason = last.stop_reason if last else "not started"
     detail = f"the {PHASE_NAMES[last.phase] if last else 'run'} stopped: {_stop_text(reason)}"
+    if reason == "off_line":  # the runner's stop, not stays_on_line's limit (half the reference's width)
+        detail += (f", the bar centre beyond run.off_line_limit_mm = {run.scenario.run.off_line_limit_mm:g} mm "
+                   "of every line")
     if last is not None and last.detail:
         detail += f" ({last.detail})"
     if last is not None and last.phase in PHASES[1:]:
