@@ -19,7 +19,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
-from typing import IO
+from typing import IO, Any
 
 from rich.console import Console
 from rich.markup import escape
@@ -147,11 +147,11 @@ class Progress:
         self.bar = _isatty(self.stream) if bar is None else bar
         self.done = self.passed = self.failed = 0
         self._t0 = clock()
-        self._start_done: int | None = None   # the count at the first update (resumed work is not rate)
+        self._skipped = 0                     # done before this session (a resumed study): not in the rate
         self._last_line_t = self._t0
         self._last_line_done = 0
-        self._rich = None
-        self._task = None
+        self._rich: Any = None
+        self._task: Any = None
 
     def __enter__(self) -> Progress:
         if self.bar:
@@ -175,13 +175,16 @@ class Progress:
         ok = bool(record.get("passed"))
         self.update(self.done + 1, self.passed + ok, self.failed + (not ok))
 
-    def update(self, done: int, passed: int, failed: int) -> None:
-        if self._start_done is None:
-            self._start_done, self._t0 = self.done, self.clock()
+    def skip(self, n: int, passed: int = 0, failed: int = 0) -> None:
+        """Count ``n`` items done before this session (a resumed study's trials): no line, not in the ETA."""
+        self._skipped += n
+        self.update(self.done + n, self.passed + passed, self.failed + failed, quiet=True)
+
+    def update(self, done: int, passed: int, failed: int, *, quiet: bool = False) -> None:
         self.done, self.passed, self.failed = done, passed, failed
         if self._rich is not None:
             self._rich.update(self._task, completed=done, passed=passed, failed=failed)
-        elif self._line_due():
+        elif not quiet and self._line_due():
             self.stream.write(self.line() + "\n")
             self.stream.flush()
             self._last_line_t, self._last_line_done = self.clock(), done
@@ -194,12 +197,11 @@ class Progress:
                 or self.clock() - self._last_line_t >= PIPED_EVERY_S)
 
     def eta_s(self) -> float | None:
-        """Seconds left at the rate since the first update; None before a rate is known."""
-        start = self._start_done or 0
+        """Seconds left at the rate so far (skipped items aside); None before a rate is known."""
         elapsed = self.clock() - self._t0
-        if self.done <= start or elapsed <= 0:
+        if self.done <= self._skipped or elapsed <= 0:
             return None
-        return (self.total - self.done) * elapsed / (self.done - start)
+        return max(0, self.total - self.done) * elapsed / (self.done - self._skipped)
 
     def line(self) -> str:
         """``12/49 done (11 passed, 1 failed), ETA 40 s`` (``in 1 min 2 s`` once all are done)."""

@@ -54,7 +54,7 @@ def test_one_worker_two_workers_and_dask_give_identical_results(tmp_path, cluste
             assert trace.keys() == other.keys()
             assert all(np.array_equal(trace[k], other[k]) for k in trace)
     out = capsys.readouterr().out
-    assert "per offset" in out and "Dask scheduler" in out
+    assert "per offset" in out and "Dask scheduler" in out and "6 runs: 6 passed, 0 failed in " in out
 
 
 def test_sweep_defaults_to_the_scenario_lists_and_stores_recordings(tmp_path, capsys):
@@ -181,5 +181,7 @@ def test_the_summary_says_how_many_runs_a_mean_is_over():
 
     console = Console(width=200, record=True)
     console.print(summary_table([record(1, None), record(2, 26.77)]))
-    row = next(line for line in console.export_text().splitlines() if "125" in line)
-    assert "26.8 ± 0 (1 of 2)" in row and "11.5 ± 0.5 " in row and "1/2 seeds FAIL" in row
+    text = console.export_text()
+    row = next(line for line in text.splitlines() if "125" in line)
+    assert "26.77 (1 of 2)" in row and "11.5 ± 0.5 " in row and "1/2 seeds FAIL" in row   # n = 1: no ±
+    assert "± 0 " not in row and "mean ± SEM, n = 2" in text

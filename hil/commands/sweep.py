@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import sys
+import os
 import time
 from pathlib import Path
 
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
+from hil import numbers, terminal
 from hil.errors import HilError
 from hil.experiments import by_offset, over_how_many
 from hil.limits import MAX_SEEDS
@@ -27,6 +26,7 @@ from hil.targets import make_target
 DEFAULT_STORE = Path("out/store")
 SUMMARY_METRICS = (("mapping_error_mean_mm", "mapping error [mm]"), ("shape_error_mean_mm", "shape error [mm]"),
                    ("lap_time_s", "lap time [s]"))
+SUMMARY_HEADERS = ("l [mm]", *(label for _, label in SUMMARY_METRICS), "passed")
 
 
 def register(sub) -> None:
@@ -70,39 +70,57 @@ def _jobs(args) -> list[Job]:
     return [Job(plan, store=args.store, rerun=not args.no_rerun) for plan in plans]
 
 
-def summary_table(records: list[dict], min_pass_rate: float = 1.0) -> Table:
-    """Mean ± standard deviation of the mean per offset, and the seeds that pass (``run.min_pass_rate``)."""
-    table = Table(title="per offset: mean ± SEM over seeds", title_justify="left")
-    table.add_column(escape("offset [mm]"), justify="right")
+def summary_rows(records: list[dict], min_pass_rate: float = 1.0) -> tuple[str, list[list[str]]]:
+    """The title and rows of the per-offset summary: mean ± SEM over seeds (n in the title, or in a cell
+    whose n differs: a lap that did not finish has no time), and the seeds that pass (``run.min_pass_rate``)."""
     at: dict[float, list[dict]] = {}
     for r in records:
-        at.setdefault(r["offset_mm"], []).append(r)
+        at.setdefault(float(r["offset_mm"]), []).append(r)
+    seeds = {len(runs) for runs in at.values()}
+    n_text: int | str = seeds.pop() if len(seeds) == 1 else "the seeds of the offset"
     cells: dict[float, list[str]] = {off: [] for off in at}
-    for metric, label in SUMMARY_METRICS:
-        table.add_column(escape(label), justify="right")
+    for metric, _ in SUMMARY_METRICS:
+        unit = numbers.metric_unit(metric)
         stats = {float(o): (m, e) for o, m, e in zip(*by_offset(records, metric))}
         for off, row in cells.items():
-            row.append(f"{stats[off][0]:.3g} ± {stats[off][1]:.2g}{over_how_many(at[off], metric)}"
-                       if off in stats else "—")
-    table.add_column("passed", justify="right")
+            have = sum(r["metrics"].get(metric) is not None for r in at[off])
+            row.append(numbers.mean_sem(*stats[off], have, unit, say_n=False).removesuffix(f" {unit}")
+                       + over_how_many(at[off], metric) if off in stats else "—")
     passed = {v.offset_mm: v for v in judge_seeds(records, min_pass_rate)}
+    rows = []
     for off in sorted(cells):
-        v = passed[float(off)]
-        table.add_row(f"{off:g}", *cells[off], f"{v.passed}/{len(v.seeds)} seeds" + ("" if v.ok else " [red]FAIL[/]"))
-    return table
+        v = passed[off]
+        rows.append([f"{off:g}", *cells[off], f"{v.passed}/{len(v.seeds)} seeds" + ("" if v.ok else " [red]FAIL[/]")])
+    return f"per offset l, over seeds: {numbers.sem_header(n_text)}", rows
+
+
+def summary_table(records: list[dict], min_pass_rate: float = 1.0):
+    """The per-offset summary as a rich table (:func:`print_summary` goes vertical when it does not fit)."""
+    title, rows = summary_rows(records, min_pass_rate)
+    return terminal.table(title, SUMMARY_HEADERS, rows, right=SUMMARY_HEADERS)
+
+
+def print_summary(console: Console, records: list[dict], min_pass_rate: float = 1.0) -> None:
+    title, rows = summary_rows(records, min_pass_rate)
+    terminal.print_table(console, title, SUMMARY_HEADERS, rows, right=SUMMARY_HEADERS)
+
+
+def where_text(scheduler: str | None, workers: int | None, jobs: int) -> str:
+    """``2 local workers``, ``Dask scheduler tcp://...``: where a batch runs."""
+    if scheduler:
+        return f"Dask scheduler {scheduler}"
+    return numbers.plural(workers or min(jobs, os.cpu_count() or 1), "local worker")
 
 
 def main(args) -> int:
     jobs = _jobs(args)
-    console = Console(width=None if sys.stdout.isatty() else 110)
-    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
-    console.print(f"{len(jobs)} runs of {jobs[0].plan.loaded.scenario.name} on {where}")
+    console = terminal.console()
+    where = where_text(args.scheduler, args.workers, len(jobs))
+    console.print(escape(f"{numbers.plural(len(jobs), 'run')} of {jobs[0].plan.loaded.scenario.name} on {where}"))
     wall0 = time.perf_counter()
-    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=Console(stderr=True), transient=not sys.stderr.isatty()) as progress:
-        task = progress.add_task("sweep", total=len(jobs))
+    with terminal.Progress("sweep", len(jobs), where) as progress:
         try:
-            records = run_jobs(jobs, args.workers, args.scheduler, lambda record: progress.advance(task))
+            records = run_jobs(jobs, args.workers, args.scheduler, progress.advance)
         except SweepInterrupted as stop:
             records, complete = stop.records, False
         else:
@@ -110,14 +128,17 @@ def main(args) -> int:
     wall = time.perf_counter() - wall0
     min_pass_rate = jobs[0].plan.loaded.scenario.run.min_pass_rate
     if records:
-        console.print(summary_table(records, min_pass_rate))
+        print_summary(console, records, min_pass_rate)
         for v in judge_seeds(records, min_pass_rate):
             if v.failing:
-                console.print(escape(v.describe()), soft_wrap=True)
+                console.print(escape(v.describe()))
     if args.json is not None:
         write_results(args.json, records, complete=complete)  # after Ctrl-C: the finished runs, marked incomplete
-    console.print(f"{len(records)}{'' if complete else f' of {len(jobs)}'} runs in {wall:.1f} s wall; "
-                  f"store: {args.store}" + (f"; results: {args.json}" if args.json else ""))
+    console.print(escape(f"store: {args.store}" + (f"; results: {args.json}" if args.json else "")))
+    ok = all(v.ok for v in judge_seeds(records, min_pass_rate))
+    rate = f", {len(records) / wall:.2f} runs/s" if wall > 0 and records else ""
+    console.print(escape(terminal.summary_line(records, of=len(jobs)) + f" in {numbers.duration(wall)} wall{rate}"),
+                  style=None if ok else "red")
     if not complete:
         raise KeyboardInterrupt
-    return 0 if all(v.ok for v in judge_seeds(records, min_pass_rate)) else 1
+    return 0 if ok else 1
