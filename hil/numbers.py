@@ -16,7 +16,8 @@ DECIMALS: dict[str, int] = {
     "mm": 1, "m": 2, "km": 3, "s": 2, "ms": 2, "%": 2, "m/s": 3, "m/s²": 2, "mps": 3, "rad": 3, "deg": 1, "°": 1,
     "Hz": 0, "kHz": 2, "": 3,
 }
-COUNT_UNITS = ("lap", "event", "seed", "run", "step", "trial", "offset")  # counts: whole numbers, plural nouns
+COUNT = "#"  # the unit of a count without a noun (``sign_changes``): whole numbers, shown without a unit
+COUNT_UNITS = ("lap", "event", "seed", "run", "step", "trial", "offset", COUNT)  # counts: whole numbers
 METRIC_UNITS = {"_mm": "mm", "_pct": "%", "_mps2": "m/s²", "_mps": "m/s", "_ms": "ms", "_s": "s", "_m": "m"}
 SEM_NOTE = "± SEM"  # what the ± of a mean over seeds is
 
@@ -54,12 +55,7 @@ def number(x: float | None, unit: str = "") -> str:
 
 def quantity(x: float | None, unit: str = "") -> str:
     """``x`` and its unit: ``12.3 mm``, ``0.88 m``, ``2 laps``, ``1 lap``, ``0.976`` (a ratio)."""
-    text = number(x, unit)
-    if x is None or not unit:
-        return text
-    if unit in COUNT_UNITS:
-        return f"{text} {unit}" + ("" if float(x) == 1 else "s")
-    return f"{text} {unit}"
+    return number(x, unit) if x is None else _with_unit(number(x, unit), x, unit)
 
 
 def mean_sem(mean: float | None, sem: float | None, n: int, unit: str = "", *, say_n: bool = True) -> str:
@@ -67,7 +63,7 @@ def mean_sem(mean: float | None, sem: float | None, n: int, unit: str = "", *, s
     parenthesis to a header (:func:`sem_header`). One sample has no ±: ``12.0 mm (n = 1)``."""
     if mean is None or n < 1:
         return "—"
-    unit_text = "" if not unit or unit in COUNT_UNITS else f" {unit}"
+    unit_text = "" if not unit or unit in COUNT_UNITS else f" {unit}"  # counts: the header names them
     if n == 1 or sem is None:
         return f"{number(mean, unit)}{unit_text}" + (" (n = 1)" if say_n else "")
     return f"{number(mean, unit)} ± {number(sem, unit)}{unit_text}" + (f" ({SEM_NOTE}, n = {n})" if say_n else "")
@@ -128,11 +124,17 @@ def beside(x: float | None, limit: float | tuple[float, float] | None, unit: str
 
 
 def _with_unit(text: str, x: float, unit: str) -> str:
-    if not unit:
+    if not unit or unit == COUNT:
         return text
     if unit in COUNT_UNITS:
         return f"{text} {unit}" + ("" if float(x) == 1 else "s")
     return f"{text} {unit}"
+
+
+def verdict_unit(measurement: str, unit: str) -> str:
+    """The unit a verdict's digits follow: a measurement without a unit is a ratio (``*_ratio``: 0.001)
+    or else a count (``sign_changes``: whole numbers, :data:`COUNT`)."""
+    return unit if unit or measurement.endswith("ratio") else COUNT
 
 
 def verdict_value(value: float | None, limit, unit: str, comparator: str = "le") -> str:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -29,7 +30,7 @@ from rich.text import Text
 from hil import numbers
 
 DEFAULT_COLUMNS = 80
-PIPED_EVERY_S = 10.0      # a piped progress line at least this often while runs finish
+PIPED_EVERY_S = 30.0      # a piped progress line at least this often while runs finish
 PIPED_FRACTION = 0.1      # and one per tenth of the work
 SUMMARY_FAILURES = 6      # failing runs named in a summary line; the rest counted
 RUN_FAILURES = 3          # failing verdicts named per run
@@ -131,6 +132,29 @@ def print_table(con: Console, title: str | None, headers: Sequence[str], rows: S
         con.print(line)
 
 
+def wrap(text: str, width: int, indent: str = "  ") -> list[str]:
+    """``text`` on lines of ``width``, broken only after ``, ``/``; ``/``: `` or before `` (`` — never
+    inside a quantity (``s = 0.88 m``); continuation lines indented."""
+    pieces = [p for p in re.split(r"(?<=[,;:] )|(?= \()", text) if p]
+    lines: list[str] = []
+    line = ""
+    for piece in pieces:
+        if line and len(line.rstrip()) + len(piece.rstrip()) > width:
+            lines.append(line.rstrip())
+            line = indent + piece.lstrip()
+        else:
+            line += piece
+    if line:
+        lines.append(line.rstrip())
+    return lines
+
+
+def say(con: Console, text: str, style: str | None = None) -> None:
+    """Print a long line of plain text (a summary, a note) wrapped by :func:`wrap` at the console's width."""
+    for line in wrap(text, con.width):
+        con.print(escape(line), style=style)
+
+
 # --------------------------------------------------------------------------- progress
 class Progress:
     """Progress of a batch of ``total`` runs (or trials): a rich bar on a terminal, lines when piped.
@@ -230,7 +254,7 @@ def verdict_failure(spec: dict, record: dict | None = None) -> str:
         stopped = next((lap for lap in reversed(record.get("laps", [])) if not lap.get("completed")), None)
         if stopped is not None:
             return f"lap_completed {stopped['stop_reason']}{where}"
-    unit, comparator = spec.get("unit", ""), spec.get("comparator", "le")
+    unit, comparator = numbers.verdict_unit(spec["measurement"], spec.get("unit", "")), spec.get("comparator", "le")
     value = numbers.verdict_value(spec.get("value"), spec.get("limit"), unit, comparator)
     broken = numbers.broken_limit(spec.get("limit"), unit, comparator)
     return f"{spec['name']}.{spec['measurement']}" + (f" {value} {broken}" if value and broken else "") + where

@@ -3,17 +3,14 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
-from hil import limits
+from hil import limits, numbers, terminal
 from hil.budget import METRICS, SOURCES, contribution_growth, variant, variants
+from hil.commands.sweep import where_text
 from hil.errors import HilError
 from hil.output_paths import check_folder, check_output
 from hil.runner import check_offsets, expand_runs
@@ -89,21 +86,29 @@ def _mean_only(values: dict) -> dict:
 
 
 def _growth_text(growth: tuple[float, float] | None) -> str:
-    return "—" if growth is None else f"{growth[0]:+.3g} ± {growth[1]:.2g}"
+    if growth is None:
+        return "—"
+    sign = "+" if growth[0] >= 0 else "−"
+    return f"{sign}{numbers.number(abs(growth[0]), 'mm')} ± {numbers.number(growth[1], 'mm')}"
 
 
-def budget_table(stats: dict, offsets: list[float], metric: str, seeds: int) -> Table:
-    """Rows: variants; columns: offsets (mean ± SEM over seeds) and the growth of the variant's share."""
-    table = Table(title=escape(f"{LABELS[metric]}: mean ± SEM over {seeds} seed(s)"), title_justify="left")
-    table.add_column("variant")
-    for off in offsets:
-        table.add_column(f"l = {off:g} mm", justify="right")
-    table.add_column(escape(f"share grows {min(offsets):g}→{max(offsets):g} mm [mm]") if len(offsets) > 1
-                     else "share grows", justify="right")
+def budget_rows(stats: dict, offsets: list[float], metric: str, seeds: int) -> tuple[str, list[str], list[list[str]]]:
+    """Title, headers and rows of one metric's budget: variants × offsets (mean ± SEM over seeds, said
+    once in the title), and the growth of the variant's share from the smallest offset to the largest."""
+    headers = ["variant", *(f"l = {off:g} mm" for off in offsets),
+               f"share grows {min(offsets):g}→{max(offsets):g} mm [mm]" if len(offsets) > 1 else "share grows"]
+    rows = []
     for label, per in stats.items():
-        cells = ["{:.3g} ± {:.2g}".format(*_mean_sem(per[metric][o])) if o in per[metric] else "—" for o in offsets]
-        table.add_row(label, *cells, _growth_text(contribution_growth(stats, label, offsets, metric)))
-    return table
+        cells = [numbers.mean_sem(*_mean_sem(per[metric][o]), len(per[metric][o]), "mm", say_n=False)
+                 .removesuffix(" mm") if o in per[metric] else "—" for o in offsets]
+        rows.append([escape(label), *cells, _growth_text(contribution_growth(stats, label, offsets, metric))])
+    return f"{LABELS[metric]}: {numbers.sem_header(seeds)} over seeds", headers, rows
+
+
+def budget_table(stats: dict, offsets: list[float], metric: str, seeds: int):
+    """Rows: variants; columns: offsets (mean ± SEM over seeds) and the growth of the variant's share."""
+    title, headers, rows = budget_rows(stats, offsets, metric, seeds)
+    return terminal.table(title, headers, rows, right=headers[1:])
 
 
 def grows_most(stats: dict, offsets: list[float]) -> str:
@@ -135,25 +140,25 @@ def budget_document(stats: dict) -> dict:
 
 def main(args) -> int:
     labels, offsets, jobs = _plan(args)
-    console = Console(width=None if sys.stdout.isatty() else 110)
-    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
-    console.print(f"{len(jobs)} runs ({len(variants())} variants) of {jobs[0].plan.loaded.scenario.name} on {where}")
-    with Progress(TextColumn("budget"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=Console(stderr=True), transient=not sys.stderr.isatty()) as progress:
-        task = progress.add_task("budget", total=len(jobs))
-        records = run_jobs(jobs, args.workers, args.scheduler, lambda record: progress.advance(task))
+    console = terminal.console()
+    where = where_text(args.scheduler, args.workers, len(jobs))
+    console.print(escape(f"{numbers.plural(len(jobs), 'run')} ({len(variants())} variants) of "
+                         f"{jobs[0].plan.loaded.scenario.name} on {where}"))
+    with terminal.Progress("budget", len(jobs), where) as progress:
+        records = run_jobs(jobs, args.workers, args.scheduler, progress.advance)
     stats = _values(labels, records)
     seeds = len({j.plan.seed for j in jobs})
     for metric in METRICS:
-        console.print(budget_table(stats, offsets, metric, seeds))
-    console.print(escape(grows_most(stats, offsets)), soft_wrap=True)
+        title, headers, rows = budget_rows(stats, offsets, metric, seeds)
+        terminal.print_table(console, title, headers, rows, right=headers[1:])
+    console.print(escape(grows_most(stats, offsets)))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(budget_document(stats), indent=2) + "\n")
-        console.print(f"budget: {args.json}")
+        console.print(escape(f"budget: {args.json}"))
     if args.out is not None:
         from hil.budget_plot import stacked_plots
 
         for path in stacked_plots(_mean_only(stats), offsets, args.out):
-            console.print(f"plot: {path}")
+            console.print(escape(f"plot: {path}"))
     return 0

@@ -10,18 +10,24 @@ Then a summary plot and a results file.
 
 from __future__ import annotations
 
+import os
+import shlex
+import shutil
 import sys
 from pathlib import Path
 
-from rich.console import Console
+from rich.markup import escape
 
+from hil import numbers, terminal
 from hil.api import run_plan
-from hil.commands.run import verdict_table
+from hil.commands.run import print_verdicts
+from hil.commands.sweep import where_text
 from hil.errors import HilError
-from hil.experiments import by_offset, run_batch, summary_plot
+from hil.experiments import by_offset, summary_plot
 from hil.results import write_results
-from hil.runner import expand_runs
+from hil.runner import RunPlan, expand_runs
 from hil.scenario_loader import load_scenario
+from hil.sweep import Job, run_jobs
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
@@ -51,20 +57,59 @@ def _fast_lap(record: dict) -> str:
         return f"{lap['time_s']:.2f} s"
     stop = next((v for v in record["specs"] if v["name"] == "lap_completed"), {})
     where = stop.get("where_s_m")
-    return f"{lap['stop_reason'].replace('_', ' ')}" + (f" at s = {where:.2f} m" if where is not None else "")
+    return f"{lap['stop_reason'].replace('_', ' ')}" + (f" at {numbers.where(where)}" if where is not None else "")
+
+
+def _verdict_words(v) -> str:
+    """``right_angle_oscillation.sign_changes 2 > 1 at s = 2.80 m`` (``≤ 1`` when it passed)."""
+    if v.passed is not False:
+        unit = numbers.verdict_unit(v.measurement, v.unit)
+        where = numbers.where(v.where_s_m)
+        return (f"{v.name}.{v.measurement} {numbers.verdict_value(v.value, v.limit, unit, v.comparator)} "
+                f"{numbers.verdict_limit(v.limit, unit, v.comparator)}" + (f" at {where}" if where else ""))
+    return terminal.verdict_failure(v.as_dict())
+
+
+def _batch(label: str, plans: list[RunPlan], recordings: list[Path | None], workers: int | None) -> list[dict]:
+    """The runs of one experiment on the process pool, with a progress bar (lines when piped)."""
+    with terminal.Progress(label, len(plans), where_text(None, workers, len(plans))) as progress:
+        return run_jobs([Job(plan, rec) for plan, rec in zip(plans, recordings)], workers, on_done=progress.advance)
+
+
+def viewer_command(recording: Path) -> str:
+    """The command that opens ``recording`` in the Rerun viewer, as a user types it here: the ``rerun``
+    script installed beside this interpreter (``.venv/bin/rerun``), else one on PATH, else ``python -m rerun``."""
+    beside = Path(sys.executable).parent / "rerun"
+    if beside.is_file():
+        program = _relative(beside)
+    elif shutil.which("rerun"):
+        program = "rerun"
+    else:
+        program = f"{shlex.quote(_relative(Path(sys.executable)))} -m rerun"
+    return f"{shlex.quote(program) if ' ' not in program else program} {shlex.quote(_relative(recording))}"
+
+
+def _relative(path: Path) -> str:
+    """``path`` relative to the working folder when it lies inside it (``.venv/bin/rerun``), else absolute."""
+    absolute = Path(os.path.abspath(path))
+    try:
+        return str(absolute.relative_to(Path.cwd()))
+    except ValueError:
+        return str(absolute)
 
 
 def main(args) -> int:
-    console = Console(width=None if sys.stdout.isatty() else 110)
+    console = terminal.console()
     out: Path = args.out
     folder: Path = args.scenarios
     records: list[dict] = []
 
     console.rule("default scenario")
     plan = expand_runs(_load(folder, "default.yaml"))[0]
-    report = run_plan(plan, out / "default" / f"l{plan.offset_mm:g}-s{plan.seed}.rrd")
+    default_rrd = out / "default" / f"l{plan.offset_mm:g}-s{plan.seed}.rrd"
+    report = run_plan(plan, default_rrd)
     records.append(report.record)
-    console.print(verdict_table(report))
+    print_verdicts(console, report)
 
     console.rule("experiment 5.1: right angles at 50 mm, gains tuned at 200 mm")
     expected = {"right-angle-unscheduled.yaml": False, "right-angle-scheduled.yaml": True}
@@ -74,36 +119,52 @@ def main(args) -> int:
         rep = run_plan(plan, out / "thesis" / f"{Path(name).stem}.rrd")
         records.append(rep.record)
         osc = [v for v in rep.verdicts if v.name == "right_angle_oscillation"]
-        console.print(verdict_table(rep))
+        print_verdicts(console, rep)
         as_expected = rep.passed == should_pass
         ok &= as_expected
-        console.print(f"  expected {'PASS' if should_pass else 'FAIL'}, got {'PASS' if rep.passed else 'FAIL'}"
-                      f" {'✓' if as_expected else '✗'}  ({', '.join(v.describe() for v in osc[:1])})")
+        console.print(escape(f"  expected {'PASS' if should_pass else 'FAIL'}, got {'PASS' if rep.passed else 'FAIL'}"
+                             f" {'✓' if as_expected else '✗'}" + (f"  ({_verdict_words(osc[0])})" if osc else "")))
 
-    console.rule("experiment 5.2: mapping error vs offset (7 offsets × 7 seeds)")
     sweep_plans = expand_runs(_load(folder / "thesis", "offset-sweep.yaml"))
-    sweep = run_batch(sweep_plans, [None] * len(sweep_plans), args.workers)
+    seeds = len({p.seed for p in sweep_plans})
+    offsets = len({p.offset_mm for p in sweep_plans})
+    console.rule(f"experiment 5.2: mapping error vs offset ({offsets} offsets × {numbers.plural(seeds, 'seed')})")
+    sweep = _batch("5.2", sweep_plans, [None] * len(sweep_plans), args.workers)
     records += sweep
     off, mean, sem = by_offset(sweep, "mapping_error_mean_mm")
     _, shape, shape_sem = by_offset(sweep, "shape_error_mean_mm")
+    count = {o: sum(r["offset_mm"] == o and r["metrics"].get("mapping_error_mean_mm") is not None for r in sweep)
+             for o in off}
+    console.print(f"  mean {numbers.SEM_NOTE} over seeds, n = {seeds}" if len(set(count.values())) <= 1
+                  and seeds > 1 else "  mean over seeds (n per offset)")
     for o, m, e, s, se in zip(off, mean, sem, shape, shape_sem):
-        console.print(f"  l = {o:5.0f} mm   mapping error {m:7.2f} ± {e:5.2f} mm   shape error {s:6.2f} ± {se:4.2f} mm")
+        n = count[o]
+        note = "" if n == seeds else f" (n = {n})"
+        console.print(f"  l = {o:3.0f} mm   mapping error {numbers.mean_sem(m, e, n, 'mm', say_n=False):>14}   "
+                      f"shape error {numbers.mean_sem(s, se, n, 'mm', say_n=False):>13}{note}")
 
     console.rule("experiment 5.4: corner speed vs offset (eq. 4.1)")
     prof_plans = expand_runs(_load(folder / "thesis", "velocity-profile.yaml"))
-    profile = run_batch(prof_plans, [out / "thesis" / f"profile-l{p.offset_mm:g}.rrd" for p in prof_plans],
-                        args.workers)
+    profile = _batch("5.4", prof_plans, [out / "thesis" / f"profile-l{p.offset_mm:g}.rrd" for p in prof_plans],
+                     args.workers)
     records += profile
     off_v, v_corner, _ = by_offset(profile, "corner_speed_mps")
     fast = {rec["offset_mm"]: _fast_lap(rec) for rec in profile}
     for o, v in zip(off_v, v_corner):
-        console.print(f"  l = {o:5.0f} mm   v_z,max = {v:.3f} m/s   fast lap: {fast.get(o, 'not run')}")
+        console.print(escape(f"  l = {o:3.0f} mm   v_z,max = {numbers.quantity(v, 'm/s')}   "
+                             f"fast lap: {fast.get(o, 'not run')}"))
 
     plot = summary_plot(sweep, profile, out / "summary.png")
     results = out / "results.json"
     write_results(results, records, complete=True)
     console.rule("written")
-    console.print(f"  recordings: {out}/**/*.rrd  (open with: rerun FILE)")
-    console.print(f"  results:    {results}")
-    console.print(f"  summary:    {plot}")
+    console.print(escape(f"  recordings: {out}/**/*.rrd; open one with"))
+    console.print(escape(f"    {viewer_command(default_rrd)}"))
+    console.print(escape(f"  results:    {results}"))
+    console.print(escape(f"  summary:    {plot}"))
+    unexpected = [] if ok else ["an experiment did not give its expected verdict"]
+    line = terminal.summary_line(records)
+    if any(not r["passed"] for r in records):
+        line += "; experiment 5.1 expects the unscheduled run to fail" + (f" ({unexpected[0]})" if unexpected else "")
+    terminal.say(console, line, style=None if ok else "red")
     return 0 if ok else 1

@@ -90,9 +90,10 @@ def verdict_rows(report: RunReport) -> list[list[str]]:
     """One row per verdict: the value with its quantity's digits, the limit, where, PASS/FAIL/n/a."""
     rows = []
     for v in report.verdicts:
+        unit = numbers.verdict_unit(v.measurement, v.unit)
         rows.append([escape(f"{v.name}.{v.measurement}"),
-                     numbers.verdict_value(v.value, v.limit, v.unit, v.comparator) if v.applicable else "",
-                     numbers.verdict_limit(v.limit, v.unit, v.comparator), numbers.where(v.where_s_m, v.where_t_s),
+                     numbers.verdict_value(v.value, v.limit, unit, v.comparator) if v.applicable else "",
+                     numbers.verdict_limit(v.limit, unit, v.comparator), numbers.where(v.where_s_m, v.where_t_s),
                      VERDICT_STYLE[v.result]])
     return rows
 
@@ -115,7 +116,7 @@ def print_verdicts(console: Console, report: RunReport) -> None:
                          right=("value", "limit"), lead=VERDICT_HEADERS.index("verdict"),
                          bare=("value", "limit", "where"))
     for name, detail in dict.fromkeys((v.name, v.detail) for v in report.verdicts if v.detail):
-        console.print(escape(f"  {name}: {detail}"))
+        terminal.say(console, f"  {name}: {detail}")
 
 
 def run_line(report: RunReport) -> str:
@@ -186,7 +187,7 @@ def main(args) -> int:
     ok = print_seed_verdicts(console, records, plans[0].loaded.scenario.run.min_pass_rate)
     if several and len(recordings) > 1:
         console.print(escape(f"recordings: {len(recordings)} in {_common_folder(recordings)}"))
-    console.print(escape(terminal.summary_line(records)), style=None if ok else "red")
+    terminal.say(console, terminal.summary_line(records), style=None if ok else "red")
     return 0 if ok else 1
 
 
@@ -202,5 +203,5 @@ def print_seed_verdicts(console: Console, records: list[dict], min_pass_rate: fl
     verdicts = judge_seeds(records, min_pass_rate)
     for v in verdicts:
         if len(v.seeds) > 1 or min_pass_rate < 1:
-            console.print(escape(v.describe()), style=None if v.ok else "red")
+            terminal.say(console, v.describe(), style=None if v.ok else "red")
     return all(v.ok for v in verdicts)

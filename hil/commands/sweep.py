@@ -131,14 +131,14 @@ def main(args) -> int:
         print_summary(console, records, min_pass_rate)
         for v in judge_seeds(records, min_pass_rate):
             if v.failing:
-                console.print(escape(v.describe()))
+                terminal.say(console, v.describe())
     if args.json is not None:
         write_results(args.json, records, complete=complete)  # after Ctrl-C: the finished runs, marked incomplete
     console.print(escape(f"store: {args.store}" + (f"; results: {args.json}" if args.json else "")))
     ok = all(v.ok for v in judge_seeds(records, min_pass_rate))
     rate = f", {len(records) / wall:.2f} runs/s" if wall > 0 and records else ""
-    console.print(escape(terminal.summary_line(records, of=len(jobs)) + f" in {numbers.duration(wall)} wall{rate}"),
-                  style=None if ok else "red")
+    terminal.say(console, terminal.summary_line(records, of=len(jobs)) + f" in {numbers.duration(wall)} wall{rate}",
+                 style=None if ok else "red")
     if not complete:
         raise KeyboardInterrupt
     return 0 if ok else 1
