@@ -18,7 +18,8 @@ DECIMALS: dict[str, int] = {
 }
 COUNT = "#"  # the unit of a count without a noun (``sign_changes``): whole numbers, shown without a unit
 COUNT_UNITS = ("lap", "event", "seed", "run", "step", "trial", "offset", COUNT)  # counts: whole numbers
-METRIC_UNITS = {"_mm": "mm", "_pct": "%", "_mps2": "m/s²", "_mps": "m/s", "_ms": "ms", "_s": "s", "_m": "m"}
+METRIC_UNITS = {"mm": "mm", "pct": "%", "mps2": "m/s²", "mps": "m/s", "ms": "ms", "s": "s", "m": "m", "ratio": ""}
+UNKNOWN = "?"  # a quantity whose unit its name does not say: 4 significant digits
 SEM_NOTE = "± SEM"  # what the ± of a mean over seeds is
 
 
@@ -28,8 +29,10 @@ def plural(n: float, noun: str) -> str:
 
 
 def metric_unit(metric: str) -> str:
-    """The unit of a results metric from its name: ``lap_time_s`` → ``s``, ``corner_speed_mps`` → ``m/s``."""
-    return next((unit for suffix, unit in METRIC_UNITS.items() if metric.endswith(suffix)), "")
+    """The unit of a metric or a verdict from its name's last word: ``lap_time_s`` → ``s``,
+    ``corner_speed_mps`` → ``m/s``, ``lap_time.s`` → ``s``, ``corner_ratio`` → ``""``; else :data:`UNKNOWN`."""
+    last = metric.replace(".", "_").rsplit("_", 1)[-1]
+    return METRIC_UNITS.get(last, UNKNOWN) if "_" in metric or "." in metric else UNKNOWN
 
 
 def decimals(unit: str) -> int | None:
@@ -63,7 +66,7 @@ def mean_sem(mean: float | None, sem: float | None, n: int, unit: str = "", *, s
     parenthesis to a header (:func:`sem_header`). One sample has no ±: ``12.0 mm (n = 1)``."""
     if mean is None or n < 1:
         return "—"
-    unit_text = "" if not unit or unit in COUNT_UNITS else f" {unit}"  # counts: the header names them
+    unit_text = "" if not unit or unit in (*COUNT_UNITS, UNKNOWN) else f" {unit}"  # counts: the header names them
     if n == 1 or sem is None:
         return f"{number(mean, unit)}{unit_text}" + (" (n = 1)" if say_n else "")
     return f"{number(mean, unit)} ± {number(sem, unit)}{unit_text}" + (f" ({SEM_NOTE}, n = {n})" if say_n else "")
@@ -102,6 +105,14 @@ COMPARATOR_SIGNS = {"le": "≤", "ge": "≥", "eq": "=", "range": "in"}
 BROKEN_SIGNS = {"le": ">", "ge": "<", "eq": "≠", "range": "outside"}
 
 
+def signed(x: float | None, unit: str = "") -> str:
+    """A difference with its sign: ``+1.2``, ``−0.3``, ``0.0``; None or NaN → ``—``."""
+    if x is None or math.isnan(x):
+        return "—"
+    text = number(abs(x), unit)
+    return text if float(text) == 0 else ("+" if x > 0 else "−") + text
+
+
 def limit_number(x: float) -> str:
     """A limit as the scenario set it (``150``, ``63.5``, ``0.001``): a setting, not a measurement."""
     return f"{float(x):g}"
@@ -124,7 +135,7 @@ def beside(x: float | None, limit: float | tuple[float, float] | None, unit: str
 
 
 def _with_unit(text: str, x: float, unit: str) -> str:
-    if not unit or unit == COUNT:
+    if not unit or unit in (COUNT, UNKNOWN):
         return text
     if unit in COUNT_UNITS:
         return f"{text} {unit}" + ("" if float(x) == 1 else "s")

@@ -25,6 +25,12 @@ ROW = re.compile(r"REGRESSED default l=125 mm (\S+): .* Δ (\S+) \[(\S+), (\S+)\
                  r"10 seeds\)")
 
 
+@pytest.fixture(autouse=True)
+def wide_console(monkeypatch):
+    """The tables as a wide terminal shows them (at 80 columns they go vertical: tests/test_terminal.py)."""
+    monkeypatch.setenv("COLUMNS", "200")
+
+
 def hil(*args) -> int:
     return cli.main([str(a) for a in args])
 

@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
 from rich.console import Console
 from rich.markup import escape
-from rich.table import Table
 
 from hil import compare as cmp
+from hil import numbers, terminal
 from hil.compare import ALPHA, Comparison, GroupComparison, compare_runs, load_tolerances, to_markdown
 from hil.errors import HilError
 from hil.output_paths import check_output
-from hil.stats import MIN_SAMPLES, TESTS
+from hil.stats import MIN_SAMPLES, TESTS, Difference, Interval
 from hil.store import load_runs
 
 MARKS = {"REGRESSED": "[red]REGRESSED[/]", "improved": "[green]improved[/]", "~": "~"}
@@ -37,74 +38,101 @@ def register(sub) -> None:
     p.set_defaults(func=main)
 
 
-def _column(table: Table, name: str, left: bool = False) -> None:
-    table.add_column(escape(name), justify="left" if left else "right", no_wrap=left)
+QUANTITY_HEADERS = ("quantity", "baseline", "candidate", "Δ [95 % CI]", "p", "allowed", "")
+RATE_HEADERS = ("spec", "baseline", "candidate", "Fisher p", "pass → FAIL on seeds", "FAIL → pass on seeds", "")
+SEED_HEADERS = ("seed", "quantity", "baseline", "candidate", "Δ", "allowed", "")
+LEFT = ("quantity", "spec", "")
 
 
-def quantity_table(g: GroupComparison) -> Table:
-    table = Table(title=escape(f"{cmp.group_text(g.key)}: {g.samples_text()}"), title_justify="left")
-    for col in ("quantity", "baseline", "candidate", "Δ [95 % CI]", "p", "allowed", ""):
-        _column(table, col, left=col in ("quantity", ""))
+def interval(iv: Interval | None, unit: str) -> str:
+    """``17.9 ± 4.6`` (mean ± half the 95 % interval) with the quantity's digits; the mean alone for one seed."""
+    if iv is None:
+        return "—"
+    mean = numbers.number(iv.mean, unit)
+    return mean if math.isnan(iv.low) else f"{mean} ± {numbers.number(iv.half_width, unit)}"
+
+
+def difference(d: Difference | None, unit: str) -> str:
+    """``+1.2 [+0.4, +2.0]``: the mean difference and its 95 % interval."""
+    if d is None:
+        return "—"
+    mean = numbers.signed(d.mean, unit)
+    return mean if math.isnan(d.low) else f"{mean} [{numbers.signed(d.low, unit)}, {numbers.signed(d.high, unit)}]"
+
+
+def _number(x: float | None, unit: str) -> str:
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else numbers.number(x, unit)
+
+
+def quantity_rows(g: GroupComparison) -> list[list[str]]:
+    rows = []
     for q in g.quantities:
         if not q.identical:
+            unit = numbers.metric_unit(q.quantity)
             note = f" ({q.note})" if q.note else ""
-            table.add_row(escape(q.quantity), cmp.interval_text(q.base), cmp.interval_text(q.cand),
-                          cmp.diff_text(q.diff), cmp.p_text(q.diff.p) if q.diff else "—", cmp.fmt(q.allowed),
-                          MARKS[q.mark] + escape(note))
-    return table
+            rows.append([escape(q.quantity), interval(q.base, unit), interval(q.cand, unit), difference(q.diff, unit),
+                         cmp.p_text(q.diff.p) if q.diff else "—", _number(q.allowed, unit),
+                         MARKS[q.mark] + escape(note)])
+    return rows
 
 
-def pass_rate_table(g: GroupComparison) -> Table | None:
-    rows = [r for r in g.pass_rates if r.changed]
-    if not rows:
-        return None
-    table = Table(title=escape(f"{cmp.group_text(g.key)}: pass rates over seeds"), title_justify="left")
-    for col in ("spec", "baseline", "candidate", "Fisher p", "pass → FAIL on seeds", "FAIL → pass on seeds", ""):
-        _column(table, col, left=col in ("spec", ""))
-    for r in rows:
-        table.add_row(escape(r.spec), cmp.rate_text(r.base_passed, r.base_total),
-                      cmp.rate_text(r.cand_passed, r.cand_total), cmp.p_text(r.p), cmp.seeds_text(r.flipped),
-                      cmp.seeds_text(r.fixed), MARKS["REGRESSED"] if r.regressed else "")
-    return table
+def rate_rows(g: GroupComparison) -> list[list[str]]:
+    return [[escape(r.spec), cmp.rate_text(r.base_passed, r.base_total), cmp.rate_text(r.cand_passed, r.cand_total),
+             cmp.p_text(r.p), cmp.seeds_text(r.flipped), cmp.seeds_text(r.fixed),
+             MARKS["REGRESSED"] if r.regressed else ""] for r in g.pass_rates if r.changed]
 
 
-def per_seed_table(g: GroupComparison) -> Table:
-    table = Table(title=escape(f"{cmp.group_text(g.key)}: {g.samples_text()}"), title_justify="left")
-    for col in ("seed", "quantity", "baseline", "candidate", "Δ", "allowed", ""):
-        _column(table, col, left=col in ("quantity", ""))
-    for v in g.verdicts:
-        table.add_row(str(v.key[2]), escape(v.spec), cmp.verdict_text(v.base_passed), cmp.verdict_text(v.cand_passed),
-                      "", "", MARKS["REGRESSED"] if v.regressed else "")
+def seed_rows(g: GroupComparison) -> list[list[str]]:
+    rows = [[str(v.key[2]), escape(v.spec), cmp.verdict_text(v.base_passed), cmp.verdict_text(v.cand_passed),
+             "", "", MARKS["REGRESSED"] if v.regressed else ""] for v in g.verdicts]
     for d in g.deltas:
         if d.changed:
-            table.add_row(str(d.key[2]), escape(d.quantity), cmp.fmt(d.base), cmp.fmt(d.cand), cmp.fmt(d.delta),
-                          cmp.fmt(d.allowed), MARKS["REGRESSED"] if d.regressed else "")
-    return table
+            unit = numbers.metric_unit(d.quantity)
+            rows.append([str(d.key[2]), escape(d.quantity), _number(d.base, unit), _number(d.cand, unit),
+                         numbers.signed(d.delta, unit), _number(d.allowed, unit),
+                         MARKS["REGRESSED"] if d.regressed else ""])
+    return rows
+
+
+def _right(headers) -> list[str]:
+    return [h for h in headers if h not in LEFT]
+
+
+def quantity_table(g: GroupComparison):
+    return terminal.table(f"{cmp.group_text(g.key)}: {g.samples_text()}", QUANTITY_HEADERS, quantity_rows(g),
+                          right=_right(QUANTITY_HEADERS))
+
+
+def _print(console: Console, title: str, headers, rows, lead: int) -> None:
+    terminal.print_table(console, title, headers, rows, right=_right(headers), lead=lead)
 
 
 def print_comparison(comp: Comparison, console: Console) -> None:
     for g in comp.groups:
         if g.statistical:
-            console.print(quantity_table(g))
+            _print(console, f"{cmp.group_text(g.key)}: {g.samples_text()}", QUANTITY_HEADERS, quantity_rows(g),
+                   lead=len(QUANTITY_HEADERS) - 1)
             same = sum(q.identical for q in g.quantities)
             if same:
                 console.print(f"  {same} more quantities identical on every seed")
-            rates = pass_rate_table(g)
-            if rates is not None:
-                console.print(rates)
+            rates = rate_rows(g)
+            if rates:
+                _print(console, f"{cmp.group_text(g.key)}: pass rates over seeds", RATE_HEADERS, rates,
+                       lead=len(RATE_HEADERS) - 1)
         else:
-            console.print(per_seed_table(g))
+            _print(console, f"{cmp.group_text(g.key)}: {g.samples_text()}", SEED_HEADERS, seed_rows(g),
+                   lead=len(SEED_HEADERS) - 1)
         if g.scenario_changed:
-            console.print(escape(f"  {cmp.group_text(g.key)}: scenario content differs between the sides"))
+            terminal.say(console, f"  {cmp.group_text(g.key)}: scenario content differs between the sides")
     for label, keys in (("only in the baseline", comp.missing), ("only in the candidate", comp.new),
                         (cmp.UNCOMPARED, comp.uncompared)):
         if keys:
-            console.print(escape(f"{label} ({len(keys)}): " + cmp.keys_text(keys)))
+            terminal.say(console, f"{label} ({len(keys)}): " + cmp.keys_text(keys))
     for w in comp.warnings:
         print(f"hil: warning: {w}", file=sys.stderr)
     regs = comp.regressions
     for r in regs:
-        console.print(escape(f"REGRESSED {r.describe()}"), soft_wrap=True)
+        terminal.say(console, f"REGRESSED {r.describe()}")
     groups = f"{len(comp.groups)} scenario/offset group(s), alpha {comp.alpha:g}"
     console.print(f"[red]{len(regs)} regression(s)[/] in {groups}" if regs else f"[green]no regression[/] in {groups}")
 
@@ -114,7 +142,7 @@ def main(args) -> int:
     check_output("--markdown", args.markdown)
     comp = compare_runs(load_runs(args.baseline), load_runs(args.candidate), tolerances,
                         (str(args.baseline), str(args.candidate)), alpha=args.alpha, test=args.test)
-    print_comparison(comp, Console(width=None if sys.stdout.isatty() else 160))
+    print_comparison(comp, terminal.console())
     if args.markdown is not None:
         try:
             args.markdown.parent.mkdir(parents=True, exist_ok=True)
