@@ -55,7 +55,7 @@ def _fast_lap(record: dict) -> str:
         return "not run"
     if lap["completed"]:
         return f"{lap['time_s']:.2f} s"
-    stop = next((v for v in record["specs"] if v["name"] == "lap_completed"), {})
+    stop: dict = next((v for v in record["specs"] if v["name"] == "lap_completed"), {})
     where = stop.get("where_s_m")
     return f"{lap['stop_reason'].replace('_', ' ')}" + (f" at {numbers.where(where)}" if where is not None else "")
 

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
-from rich.console import Console
+from rich.markup import escape
 
+from hil import numbers, terminal
+from hil.commands.sweep import where_text
 from hil.errors import HilError
 from hil.output_paths import RESULTS_HEAD, check_output
 from hil.results import write_results
@@ -57,12 +58,13 @@ def _check(args) -> None:
 def _line(offset: float, outcome: TrialOutcome, best: float | None) -> str:
     params = " ".join(f"{k}={v:.3g}" for k, v in outcome.params.items())
     if outcome.state == "complete":
-        what = f"lap {outcome.lap_time_s:.3f} s"
+        what = f"lap {numbers.quantity(outcome.lap_time_s, 's')}"
     elif outcome.state == "pruned":
-        what = f"pruned after {outcome.seeds_run} seed(s), mean lap {outcome.lap_time_s:.3f} s"
+        what = (f"pruned after {numbers.plural(outcome.seeds_run, 'seed')}, mean lap "
+                f"{numbers.quantity(outcome.lap_time_s, 's')}")
     else:
         what = f"failed ({outcome.why})"
-    best_text = f", best {best:.3f} s" if best is not None else ""
+    best_text = f", best {numbers.quantity(best, 's')}" if best is not None else ""
     return f"l={offset:g} mm trial {outcome.number}: {what}{best_text}  [{params}]"
 
 
@@ -82,40 +84,51 @@ def main(args) -> int:
 
     storage = optuna.storages.JournalStorage(JournalFileBackend(str(study_path)))
     seeds = list(range(1, args.seeds + 1))
-    console = Console(width=None if sys.stdout.isatty() else 130)
-    console.print(f"tuning {loaded.scenario.name} at {', '.join(f'{o:g}' for o in offsets)} mm: {args.trials} "
-                  f"trials each, seeds 1–{args.seeds}; study {study_path}")
+    console = terminal.console()
+    terminal.say(console, f"tuning {loaded.scenario.name} at {', '.join(f'{o:g}' for o in offsets)} mm: "
+                 f"{numbers.plural(args.trials, 'trial')} each, seeds 1–{args.seeds}; study {study_path}")
     results: list[OffsetResult] = []
     wall0 = time.perf_counter()
     complete = True
-    try:
-        for offset in offsets:
-            best: list[float] = []
+    where = where_text(args.scheduler, args.workers, args.batch or args.trials)
+    with terminal.Progress("tune", len(offsets) * args.trials, where) as progress:
+        try:
+            for offset in offsets:
+                best: list[float] = []
+                seen = [0]  # trials of this offset's study counted so far (a resumed study starts part done)
 
-            def report(outcome: TrialOutcome, offset=offset, best=best) -> None:
-                if outcome.state == "complete":
-                    best[:] = [min(best + [outcome.lap_time_s])]
-                console.print(_line(offset, outcome, best[0] if best else None), highlight=False)
+                def report(outcome: TrialOutcome, offset=offset, best=best, seen=seen) -> None:
+                    if outcome.state == "complete":
+                        best[:] = [min(best + [outcome.lap_time_s])]
+                    console.print(escape(_line(offset, outcome, best[0] if best else None)), highlight=False)
+                    if outcome.number > seen[0]:
+                        progress.skip(outcome.number - seen[0])
+                    seen[0] = outcome.number + 1
+                    progress.update(progress.done + 1, progress.passed + (outcome.state == "complete"),
+                                    progress.failed + (outcome.state == "failed"))
 
-            results.append(tune_offset(loaded, offset, seeds, args.trials, storage, args.workers, args.scheduler,
-                                       args.batch or (8 if args.scheduler else None), report))
-    except (KeyboardInterrupt, SweepInterrupted):
-        complete = False
+                results.append(tune_offset(loaded, offset, seeds, args.trials, storage, args.workers,
+                                           args.scheduler, args.batch or (8 if args.scheduler else None), report))
+                if seen[0] < args.trials:
+                    progress.skip(args.trials - seen[0])
+        except (KeyboardInterrupt, SweepInterrupted):
+            complete = False
     for r in results:
-        before = f"{r.baseline.lap_time_s:.3f} s" if r.baseline and r.baseline.state == "complete" else "failed"
+        before = (numbers.quantity(r.baseline.lap_time_s, "s") if r.baseline and r.baseline.state == "complete"
+                  else "failed")
         if r.best is None:
             console.print(f"l={r.offset_mm:g} mm: no settings passed every seed (scenario's settings: {before})")
         else:
             params = ", ".join(f"{k} {v:.4g}" for k, v in r.best.params.items())
-            console.print(f"l={r.offset_mm:g} mm: best lap {r.best.lap_time_s:.3f} s (scenario's settings: {before}); "
-                          f"{params}", highlight=False)
+            terminal.say(console, f"l={r.offset_mm:g} mm: best lap {numbers.quantity(r.best.lap_time_s, 's')} "
+                         f"(scenario's settings: {before}); {params}")
     if results:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(gains_text(args.scenario, args.out, loaded.scenario.name, results, seeds))
         if args.json is not None:
             write_results(args.json, _before_after(results, args.out), complete=complete)
-    console.print(f"{len(results)} offset(s) in {time.perf_counter() - wall0:.1f} s wall; gains: {args.out}"
-                  + (f"; results: {args.json}" if args.json and results else ""))
+    terminal.say(console, f"{numbers.plural(len(results), 'offset')} in {numbers.duration(time.perf_counter() - wall0)}"
+                 f" wall; gains: {args.out}" + (f"; results: {args.json}" if args.json and results else ""))
     if not complete:
         raise KeyboardInterrupt
     return 0 if all(r.best is not None for r in results) else 1
