@@ -119,16 +119,20 @@ def limit_number(x: float) -> str:
 
 
 def beside(x: float | None, limit: float | tuple[float, float] | None, unit: str = "") -> str:
-    """``x`` with its unit's digits, more where fewer would read as the limit itself (60.04 beside 60)."""
+    """``x`` with its unit's digits, more where fewer would compare with the limit otherwise than ``x``
+    does (60.04 beside 60 is not "60.0"; 1.27 beside 1.28722 is not "1.3")."""
     if x is None or limit is None:
         return number(x, unit)
     places = decimals(unit)
     if places is None or not math.isfinite(float(x)):
         return number(x, unit)
-    bounds = limit if isinstance(limit, tuple | list) else (limit,)
+    bounds = [float(b) for b in (limit if isinstance(limit, tuple | list) else (limit,))]
+
+    def sign(v: float, b: float) -> int:
+        return (v > b) - (v < b)
+
     text = number(x, unit)
-    while places < 6 and float(x) not in [float(b) for b in bounds] and any(
-            float(text) == float(b) for b in bounds):
+    while places < 8 and any(sign(float(text), b) != sign(float(x), b) for b in bounds):
         places += 1
         text = f"{float(x):.{places}f}"
     return text
@@ -149,11 +153,11 @@ def verdict_unit(measurement: str, unit: str) -> str:
 
 
 def verdict_value(value: float | None, limit, unit: str, comparator: str = "le") -> str:
-    """A verdict's measured value: ``60.04 mm``, ``2 of 2 laps``, ``0.976``; ``""`` when n/a (None)."""
+    """A verdict's measured value: ``60.04 mm``, ``2 of 2 laps`` (``1 of 1 laps``), ``0.976``; ``""`` when n/a."""
     if value is None:
         return ""
     if comparator == "eq" and unit in COUNT_UNITS and isinstance(limit, int | float):
-        return f"{number(value, unit)} of {_with_unit(limit_number(limit), limit, unit)}"
+        return f"{number(value, unit)} of {limit_number(limit)} {unit}s"  # "1 of 1 laps", as the registry says
     return _with_unit(beside(value, limit, unit), value, unit)
 
 

@@ -133,20 +133,35 @@ def print_table(con: Console, title: str | None, headers: Sequence[str], rows: S
 
 
 def wrap(text: str, width: int, indent: str = "  ") -> list[str]:
-    """``text`` on lines of ``width``, broken only after ``, ``/``; ``/``: `` or before `` (`` — never
-    inside a quantity (``s = 0.88 m``); continuation lines indented."""
-    pieces = [p for p in re.split(r"(?<=[,;:] )|(?= \()", text) if p]
+    """``text`` on lines of ``width``, broken after ``, ``/``; ``/``: `` or before `` (``; a clause
+    longer than a line before `` at `` and then between words — never inside a quantity
+    (``s = 0.88 m``, ``53.6 mm``); continuation lines indented."""
+    pieces: list[str] = []
+    for piece in (p for p in re.split(r"(?<=[,;:] )|(?= \()", text) if p):
+        if len(indent) + len(piece.strip()) <= width:
+            pieces.append(piece)
+            continue
+        for part in (p for p in re.split(r"(?= at )", piece) if p):
+            pieces += [part] if len(indent) + len(part.strip()) <= width else _words(part)
     lines: list[str] = []
     line = ""
     for piece in pieces:
-        if line and len(line.rstrip()) + len(piece.rstrip()) > width:
+        if line.strip() and len(line.rstrip()) + len(piece.rstrip()) > width:
             lines.append(line.rstrip())
             line = indent + piece.lstrip()
         else:
-            line += piece
-    if line:
+            line += piece.lstrip() if line.endswith(" ") else piece
+    if line.strip():
         lines.append(line.rstrip())
     return lines
+
+
+QUANTITY = re.compile(r"(?:[a-z]+ = )?[−+-]?\d[\d.]* (?:mm|m|s|%|m/s|laps?|ms)\b|\S+")
+
+
+def _words(text: str) -> list[str]:
+    """``text`` as pieces between words, a number and its unit (and ``s =`` before it) kept together."""
+    return [m.group(0) + " " for m in QUANTITY.finditer(text)]
 
 
 def say(con: Console, text: str, style: str | None = None) -> None:

@@ -51,8 +51,10 @@ def test_a_scenario_over_a_virtual_can_bus_is_identical_to_ref(fd, short_ref):
     assert _judged(wire) == _judged(short_ref)
 
 
-def test_realtime_mode_over_can_streams_at_the_wall_clock_and_measures_latency(tmp_path, capsys):
+def test_realtime_mode_over_can_streams_at_the_wall_clock_and_measures_latency(tmp_path, capsys, monkeypatch):
     from hil import cli
+
+    monkeypatch.setenv("COLUMNS", "200")  # the real-time line unwrapped (piped output is COLUMNS wide)
 
     channel = f"hil-test-{os.getpid()}-realtime"
     results = tmp_path / "r.json"

@@ -59,8 +59,9 @@ def test_required_seeds_and_failures():
 
 
 @pytest.mark.parametrize("rate, code", [(0.8, 0), (0.9, 1)])
-def test_hil_run_passes_an_offset_on_enough_seeds(split, tmp_path, capsys, rate, code):
+def test_hil_run_passes_an_offset_on_enough_seeds(split, tmp_path, capsys, monkeypatch, rate, code):
     limit, failing = split
+    monkeypatch.setenv("COLUMNS", "200")  # the seeds' line unwrapped (piped output is COLUMNS wide)
     assert hil("run", scenario(tmp_path, rate, limit), "--no-rerun") == code
     out = capsys.readouterr().out
     a, b = failing
@@ -70,8 +71,9 @@ def test_hil_run_passes_an_offset_on_enough_seeds(split, tmp_path, capsys, rate,
             f"seed {a} (mapping_error.mean_mm), seed {b} (mapping_error.mean_mm)") in out
 
 
-def test_hil_sweep_table_shows_the_seeds_that_pass(split, tmp_path, capsys):
+def test_hil_sweep_table_shows_the_seeds_that_pass(split, tmp_path, capsys, monkeypatch):
     limit, failing = split
+    monkeypatch.setenv("COLUMNS", "200")  # the table and the seeds' line as a wide terminal shows them
     assert hil("sweep", scenario(tmp_path, 0.8, limit), "--workers", "2", "--no-rerun", "--store", tmp_path / "s") == 0
     out = capsys.readouterr().out
     assert re.search(r"│ +125 │.*│ +8/10 seeds │", out), out

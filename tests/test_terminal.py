@@ -264,7 +264,10 @@ def test_a_value_beside_its_limit_gets_the_digits_that_tell_them_apart():
     assert numbers.verdict_value(59.99, 60.0, "mm") == "59.99 mm"
     assert numbers.verdict_value(60.0, 60.0, "mm") == "60.0 mm"
     assert numbers.verdict_value(10.17, 63.5, "mm") == "10.2 mm"
+    assert numbers.verdict_value(1.27, 1.28722, "mm") == "1.27 mm"       # not "1.3 mm" beside "≤ 1.28722 mm"
+    assert numbers.verdict_value(1.2873, 1.28722, "mm") == "1.3 mm"        # above it either way
     assert numbers.verdict_value(1.0, 2.0, "lap", "eq") == "1 of 2 laps"
+    assert numbers.verdict_value(1.0, 1.0, "lap", "eq") == "1 of 1 laps"       # as Verdict.value_text says
     assert numbers.verdict_value(None, 2.0, "lap", "eq") == ""
     assert numbers.verdict_limit(2.0, "lap", "eq") == "= 2 laps"
     assert numbers.verdict_limit(1.0, "lap", "eq") == "= 1 lap"

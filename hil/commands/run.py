@@ -171,10 +171,10 @@ def main(args) -> int:
                               + (escape(f", recording {rec}") if rec else ""))
             realtime = report.outcome.link_summary.get("realtime")
             if realtime:
-                console.print(f"  real time: {realtime['replies']} replies to {report.outcome.link_summary['frames']} "
-                              f"frames, {realtime['missed_deadlines']} missed deadlines, latency median "
-                              f"{realtime['median_ms']:.2f} ms, p99 {realtime['p99_ms']:.2f} ms, "
-                              f"max {realtime['max_ms']:.2f} ms")
+                terminal.say(console, f"  real time: {realtime['replies']} replies to "
+                             f"{report.outcome.link_summary['frames']} frames, {realtime['missed_deadlines']} missed "
+                             f"deadlines, latency median {realtime['median_ms']:.2f} ms, p99 {realtime['p99_ms']:.2f} "
+                             f"ms, max {realtime['max_ms']:.2f} ms")
             if report.outcome.interrupted:
                 raise KeyboardInterrupt
         complete = True
