@@ -105,6 +105,7 @@ def test_an_unfinished_lap_is_located_where_it_stopped():
     fast = outcome.trace.lap("fast")
     assert (stop.measurement, stop.value, stop.limit, stop.passed) == ("laps", 1.0, 2.0, False)
     assert stop.detail.startswith("the fast lap stopped: off line")
+    assert "run.off_line_limit_mm = 60 mm" in stop.detail   # the runner's stop, not stays_on_line's 63.5 mm
     assert stop.where_s_m == pytest.approx(outcome.trace.progress_m[fast][-1])
     assert 0.5 < stop.where_s_m < 0.5 * outcome.track.length_m  # the first arc, not the lap's end
     assert stop.where_t_s == pytest.approx(outcome.laps[-1].t_end_s)
