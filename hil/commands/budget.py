@@ -88,21 +88,21 @@ def _mean_only(values: dict) -> dict:
 def _growth_text(growth: tuple[float, float] | None) -> str:
     if growth is None:
         return "—"
-    sign = "+" if growth[0] >= 0 else "−"
-    return f"{sign}{numbers.number(abs(growth[0]), 'mm')} ± {numbers.number(growth[1], 'mm')}"
+    return f"{numbers.signed(growth[0], 'mm')} ± {numbers.number(growth[1], 'mm')}"
 
 
 def budget_rows(stats: dict, offsets: list[float], metric: str, seeds: int) -> tuple[str, list[str], list[list[str]]]:
     """Title, headers and rows of one metric's budget: variants × offsets (mean ± SEM over seeds, said
     once in the title), and the growth of the variant's share from the smallest offset to the largest."""
     headers = ["variant", *(f"l = {off:g} mm" for off in offsets),
-               f"share grows {min(offsets):g}→{max(offsets):g} mm [mm]" if len(offsets) > 1 else "share grows"]
+               f"share Δ {min(offsets):g}→{max(offsets):g} [mm]" if len(offsets) > 1 else "share Δ"]
     rows = []
     for label, per in stats.items():
         cells = [numbers.mean_sem(*_mean_sem(per[metric][o]), len(per[metric][o]), "mm", say_n=False)
                  .removesuffix(" mm") if o in per[metric] else "—" for o in offsets]
         rows.append([escape(label), *cells, _growth_text(contribution_growth(stats, label, offsets, metric))])
-    return f"{LABELS[metric]}: {numbers.sem_header(seeds)} over seeds", headers, rows
+    return (f"{LABELS[metric]}: {numbers.sem_header(seeds)} over seeds; share Δ: how much the variant's "
+            "share grows from the smallest offset to the largest", headers, rows)
 
 
 def budget_table(stats: dict, offsets: list[float], metric: str, seeds: int):
@@ -151,7 +151,7 @@ def main(args) -> int:
     for metric in METRICS:
         title, headers, rows = budget_rows(stats, offsets, metric, seeds)
         terminal.print_table(console, title, headers, rows, right=headers[1:])
-    console.print(escape(grows_most(stats, offsets)))
+    terminal.say(console, grows_most(stats, offsets))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(budget_document(stats), indent=2) + "\n")
