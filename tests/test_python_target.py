@@ -108,7 +108,7 @@ def test_a_firmware_that_fails_mid_run_fails_the_run_and_keeps_its_results(tmp_p
     assert hil("run", SHORT, "--target", f"python:{tmp_path / 'faulty.py'}:{cls}", "--json", results,
                "--no-rerun") == 1
     out = capsys.readouterr()
-    assert "Traceback" not in out.out + out.err and message in out.out
+    assert "Traceback" not in out.out + out.err and message in " ".join(out.out.split())  # wrapped at COLUMNS
     (run,) = json.loads(results.read_text())["runs"]
     link = next(s for s in run["specs"] if s["name"] == "target_link")
     assert not link["passed"] and message in link["detail"]

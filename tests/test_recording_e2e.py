@@ -60,7 +60,7 @@ def test_short_run_writes_an_rrd_with_every_stream(tmp_path):
     r = hil("run", SHORT, "--rerun", rrd, "--json", out, cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert rrd.is_file() and not list(rrd.parent.glob("*.part"))
-    assert f"recording {rrd}" in r.stdout.replace("\n", "")  # printed where it went
+    assert f"recording {rrd}" in " ".join(r.stdout.split())  # printed where it went (wrapped at COLUMNS)
     [run] = json.loads(out.read_text())["runs"]
     assert run["recording"] == str(rrd)
 

@@ -108,7 +108,7 @@ def test_hil_run_over_serial_exits_1_on_a_fault_and_still_writes_the_results(tmp
         proc = subprocess.run([*HIL, "run", str(SHORT), "--target", f"serial:{rig}", "--no-rerun",
                                "--json", str(out)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 1, proc.stderr
-    assert "board reset at frame 500" in proc.stdout and "Traceback" not in proc.stdout + proc.stderr
+    assert "board reset at frame 500" in " ".join(proc.stdout.split()) and "Traceback" not in proc.stdout + proc.stderr
     [record] = json.loads(out.read_text())["runs"]
     assert record["target"] == f"serial:{rig}" and not record["passed"]
     assert any(spec["name"] == "target_link" and "board reset" in spec["detail"] for spec in record["specs"])

@@ -166,9 +166,9 @@ def main(args) -> int:
             else:
                 print_verdicts(console, report)
                 timing = report.record["timing"]
-                console.print(f"  {timing['steps']} steps, {numbers.number(timing['sim_time_s'], 's')} s simulated "
-                              f"in {numbers.number(timing['wall_time_s'], 's')} s wall"
-                              + (escape(f", recording {rec}") if rec else ""))
+                terminal.say(console, f"  {timing['steps']} steps, {numbers.number(timing['sim_time_s'], 's')} s "
+                             f"simulated in {numbers.number(timing['wall_time_s'], 's')} s wall"
+                             + (f", recording {rec}" if rec else ""))
             realtime = report.outcome.link_summary.get("realtime")
             if realtime:
                 terminal.say(console, f"  real time: {realtime['replies']} replies to "
