@@ -260,10 +260,10 @@ def test_sigint_to_hil_run_leaves_no_file_or_a_valid_incomplete_one(tmp_path, re
     p = subprocess.Popen([sys.executable, "-m", "hil.cli", "run", str(MANY), "--json", str(out), *rec],
                          cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
-        # wait until it simulates: the first run's summary line is printed, then let it go on a little
+        # wait until it simulates: the first run's line is printed, then let it go on a little
         deadline = time.monotonic() + 60
         for line in p.stdout:
-            if "simulated in" in line or time.monotonic() > deadline:
+            if " s simulated" in line or time.monotonic() > deadline:
                 break
         time.sleep(0.3)
         assert p.poll() is None, "the batch ended before it could be interrupted"
