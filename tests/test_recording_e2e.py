@@ -163,4 +163,4 @@ def test_unwritable_output_path_is_a_one_line_error_before_any_run(tmp_path, mon
     assert cli.main(["run", str(SHORT), option, str(target)]) == 2
     out = capsys.readouterr()
     assert out.err.startswith(f"hil: error: {option}:") and len(out.err.strip().splitlines()) == 1
-    assert str(target) in out.err and "simulated in" not in out.out
+    assert str(target) in out.err and "simulated" not in out.out

@@ -294,7 +294,7 @@ def test_a_file_the_rig_did_not_write_is_not_replaced(tmp_path, option):
     other = tmp_path / "notes.txt"
     other.write_text("someone's notes\n")
     r = hil("run", SHORT, option, other, cwd=tmp_path)
-    assert r.returncode == 2 and "simulated in" not in r.stdout
+    assert r.returncode == 2 and "simulated" not in r.stdout
     assert r.stderr == f"hil: error: {option}: '{other}' exists and is not a file this rig wrote; not replacing it\n"
     assert other.read_text() == "someone's notes\n"
 
@@ -389,7 +389,7 @@ def test_unwritable_json_path_is_a_one_line_error_before_any_run(tmp_path, monke
     assert cli.main(["run", str(SHORT), "--json", str(target), "--no-rerun"]) == 2
     out = capsys.readouterr()
     assert out.err.startswith("hil: error: --json:") and len(out.err.strip().splitlines()) == 1
-    assert "simulated in" not in out.out  # refused before running
+    assert "simulated" not in out.out  # refused before running
 
 
 def test_with_track_reads_a_robotrace_point_file():
