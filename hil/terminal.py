@@ -124,8 +124,10 @@ def print_table(con: Console, title: str | None, headers: Sequence[str], rows: S
                 right: Sequence[str] = (), lead: int | None = None, bare: Sequence[str] = (),
                 title_markup: bool = False) -> None:
     """Print a table when it fits the console, else its vertical layout (:func:`vertical`)."""
-    t = table(title, headers, rows, right=right, title_markup=title_markup)
+    t = table(None, headers, rows, right=right)
     if fits(con, t):
+        if title:  # above the table at the console's width (a rich title wraps at the table's)
+            con.print(Text.from_markup(title)) if title_markup else say(con, title)
         con.print(t)
         return
     for line in vertical(title, headers, rows, con.width, lead=lead, bare=bare, title_markup=title_markup):
@@ -150,7 +152,7 @@ def wrap(text: str, width: int, indent: str = "  ") -> list[str]:
             lines.append(line.rstrip())
             line = indent + piece.lstrip()
         else:
-            line += piece.lstrip() if line.endswith(" ") else piece
+            line += piece
     if line.strip():
         lines.append(line.rstrip())
     return lines
@@ -161,7 +163,10 @@ QUANTITY = re.compile(r"(?:[a-z]+ = )?[−+-]?\d[\d.]* (?:mm|m|s|%|m/s|laps?|ms)
 
 def _words(text: str) -> list[str]:
     """``text`` as pieces between words, a number and its unit (and ``s =`` before it) kept together."""
-    return [m.group(0) + " " for m in QUANTITY.finditer(text)]
+    words = [m.group(0) + " " for m in QUANTITY.finditer(text)]
+    if words and not text.endswith(" "):
+        words[-1] = words[-1][:-1]
+    return words
 
 
 def say(con: Console, text: str, style: str | None = None) -> None:

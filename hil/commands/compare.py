@@ -119,9 +119,12 @@ def print_comparison(comp: Comparison, console: Console) -> None:
             if rates:
                 _print(console, f"{cmp.group_text(g.key)}: pass rates over seeds", RATE_HEADERS, rates,
                        lead=len(RATE_HEADERS) - 1)
-        else:
+        elif seed_rows(g):
             _print(console, f"{cmp.group_text(g.key)}: {g.samples_text()}", SEED_HEADERS, seed_rows(g),
                    lead=len(SEED_HEADERS) - 1)
+        else:
+            terminal.say(console, f"{cmp.group_text(g.key)}: {g.samples_text()}: every verdict and quantity "
+                         "the same on every seed")
         if g.scenario_changed:
             terminal.say(console, f"  {cmp.group_text(g.key)}: scenario content differs between the sides")
     for label, keys in (("only in the baseline", comp.missing), ("only in the candidate", comp.new),
