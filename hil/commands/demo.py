@@ -122,8 +122,8 @@ def main(args) -> int:
         print_verdicts(console, rep)
         as_expected = rep.passed == should_pass
         ok &= as_expected
-        console.print(escape(f"  expected {'PASS' if should_pass else 'FAIL'}, got {'PASS' if rep.passed else 'FAIL'}"
-                             f" {'✓' if as_expected else '✗'}" + (f"  ({_verdict_words(osc[0])})" if osc else "")))
+        terminal.say(console, f"  expected {'PASS' if should_pass else 'FAIL'}, got {'PASS' if rep.passed else 'FAIL'}"
+                     f" {'✓' if as_expected else '✗'}" + (f" ({_verdict_words(osc[0])})" if osc else ""))
 
     sweep_plans = expand_runs(_load(folder / "thesis", "offset-sweep.yaml"))
     seeds = len({p.seed for p in sweep_plans})
