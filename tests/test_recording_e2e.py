@@ -60,7 +60,7 @@ def test_short_run_writes_an_rrd_with_every_stream(tmp_path):
     r = hil("run", SHORT, "--rerun", rrd, "--json", out, cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert rrd.is_file() and not list(rrd.parent.glob("*.part"))
-    assert f"recording {rrd}" in r.stdout.replace("\n", "")  # printed where it went
+    assert f"recording {rrd}" in " ".join(r.stdout.split())  # printed where it went (wrapped at COLUMNS)
     [run] = json.loads(out.read_text())["runs"]
     assert run["recording"] == str(rrd)
 
@@ -163,4 +163,4 @@ def test_unwritable_output_path_is_a_one_line_error_before_any_run(tmp_path, mon
     assert cli.main(["run", str(SHORT), option, str(target)]) == 2
     out = capsys.readouterr()
     assert out.err.startswith(f"hil: error: {option}:") and len(out.err.strip().splitlines()) == 1
-    assert str(target) in out.err and "simulated in" not in out.out
+    assert str(target) in out.err and "simulated" not in out.out
