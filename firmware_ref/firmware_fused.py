@@ -10,7 +10,7 @@ One step, in the thesis's order (3.2): line position (2.1–2.4) → wheel speed
 measured V_bat keeping the turn first → duty = V / V_bat · 10000.
 
 Why it is written as one loop. The budget is 20 µs per control step for world,
-firmware and recording together (docs/design-notes.md). In closed loop the world
+firmware and recording together (docs/benchmarks.md, The performance budget). In closed loop the world
 step between two firmware steps evicts the firmware's bytecode and objects from the
 CPU caches, so every bytecode, call, attribute and object the step touches costs
 1.5–2× what a tight benchmark shows (docs/firmware.md, Performance). The step is

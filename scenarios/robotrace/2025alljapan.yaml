@@ -1,8 +1,8 @@
 # yaml-language-server: $schema=../../hil/schema/scenario.schema.json
 #
 # Robotrace course 2025alljapan: 35.03 m, open, self-crossing, white line on black.
-# The point file comes from ../shared/tracks/robotrace/ (MIT licence, see
-# ../tracks/robotrace/LICENSE).
+# The point file is in ../tracks/robotrace/ (MIT licence; its source and licence:
+# ../tracks/robotrace/README.md and LICENSE).
 schema_version: 1
 name: robotrace-2025alljapan
 description: Thesis robot at l = 125 mm on the robotrace course 2025alljapan (35.03 m), mapping lap then fast lap.
