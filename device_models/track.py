@@ -30,10 +30,11 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from device_models.track_io import DUPLICATE_MM, PointFile, read_points
+from device_models.track_io import DUPLICATE_MM, PointFile
 from hil import limits
 from hil.errors import HilError
 from hil.scenario import Arc, Straight, TrackSpec
+from hil.track_build import read_points
 
 SAGITTA_M = 0.04e-3  # chord-to-arc deviation of sampled arcs (< 0.05 mm)
 CURVATURE_HALF_WINDOW_M = 0.025  # point files: curvature from chords of 25 mm (a 50 mm window)

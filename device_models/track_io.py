@@ -1,4 +1,4 @@
-"""Reading centreline point files: CSV or TSV with a header row, units mm.
+"""Parsing centreline point files: CSV or TSV with a header row, units mm.
 
 A point file is text. Lines starting with ``#`` are comments; a comment of the form
 ``# key<TAB>value`` (robotrace: ``# line_width_mm<TAB>19.000000``) is kept as
@@ -12,10 +12,12 @@ others are ignored):
 The robotrace TSV format (``# format<TAB>robotrace-shortcut-course-v1``, header
 ``distance_mm line_x_mm line_y_mm``) is this format with metadata comments.
 Consecutive points closer than :data:`DUPLICATE_MM` are merged silently. Every bad
-input raises :class:`~hil.errors.HilError` with one line naming the file (and the
-line number, where there is one), never quoting a line of a file that is not a point file.
-A point file is a regular file (not a FIFO, device or folder) of at most :data:`MAX_BYTES`
-and :data:`MAX_POINTS` points, UTF-8 text without control characters.
+input raises :class:`~device_models.errors.TrackError` with one line naming the file (and
+the line number, where there is one), never quoting a line of a file that is not a point file.
+A point file has at most :data:`MAX_POINTS` points and is text without control characters.
+
+:func:`parse_points` takes the text already read: reading a file the user named (regular
+files only, bounded in size, UTF-8) is the rig's job, ``hil.track_build.read_points``.
 """
 
 from __future__ import annotations
@@ -28,14 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-from hil.errors import HilError
-from hil.safe_read import MiB, Unreadable, read_text
+from device_models.errors import TrackError
 
 X_COLUMNS = ("x_mm", "line_x_mm")
 Y_COLUMNS = ("y_mm", "line_y_mm")
 S_COLUMNS = ("distance_mm", "s_mm")
 DUPLICATE_MM = 1e-3  # consecutive points closer than this are one point
-MAX_BYTES = 16 * MiB  # robotrace's longest course is 0.2 MiB
 MAX_POINTS = 200_000  # 200 m at 1 mm spacing; robotrace's longest course has 3 504
 _CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]")  # no text file has these (tab, CR, LF are fine)
 _COLUMN_NAME = re.compile(r"[a-z][a-z0-9_ ().-]{0,39}")  # what a header names columns with
@@ -53,39 +53,28 @@ class PointFile:
     line_width_mm: float | None = None  # what the file says (meta 'line_width_mm')
 
 
-def read_points(path: str | Path) -> PointFile:
-    """Read a point file; raise :class:`HilError` naming the file on any problem."""
+def parse_points(text: str, path: str | Path) -> PointFile:
+    """The points of a point file's ``text``; :class:`TrackError` naming ``path`` on any problem."""
     path = Path(path)
-    meta, meta_lines, header, rows = _split_lines(_read_text(path), path)
+    _check_text(text, path)
+    meta, meta_lines, header, rows = _split_lines(text, path)
     delimiter = "\t" if "\t" in header[1] else ","
     names = [name.strip().lower() for name in header[1].split(delimiter)]
     columns = _columns(names, path, header[0])
     values = _parse_rows(rows, delimiter, names, columns, path)
     keep = _distinct(values[:, :2])
     if keep.sum() < 2:
-        raise HilError(f"{path}: a track needs at least 2 distinct points, found {int(keep.sum())}")
+        raise TrackError(f"{path}: a track needs at least 2 distinct points, found {int(keep.sum())}")
     return PointFile(path=path, xy_mm=values[keep, :2], distance_mm=values[keep, 2] if values.shape[1] == 3 else None,
                      meta=meta, line_width_mm=_line_width(meta, meta_lines, path))
 
 
-def _read_text(path: Path) -> str:
-    """The file's text: a regular file (never a FIFO or device) of at most :data:`MAX_BYTES`, UTF-8,
-    without control characters. No message quotes the file."""
-    try:
-        text = read_text(path, MAX_BYTES)
-    except Unreadable as err:
-        reason = str(err)
-        if reason == "no such file":
-            raise HilError(f"{path}: no such track file") from None
-        if err.line is not None:  # "not UTF-8 text (byte 0xff)"
-            why = reason.replace(" text (", ": ").rstrip(")")
-            raise HilError(f"{path}:{err.line}: not a text point file ({why})") from None
-        raise HilError(f"{path}: cannot read the track file: {reason}") from None
+def _check_text(text: str, path: Path) -> None:
+    """Text without control characters (a binary file is no point file). No message quotes the file."""
     bad = _CONTROL.search(text)
     if bad:
         line = text.count("\n", 0, bad.start()) + 1
-        raise HilError(f"{path}:{line}: not a text point file (control character {ord(bad.group()):#04x})")
-    return text
+        raise TrackError(f"{path}:{line}: not a text point file (control character {ord(bad.group()):#04x})")
 
 
 def _split_lines(text: str, path: Path) -> tuple[dict[str, str], dict[str, int], Line, list[Line]]:
@@ -106,18 +95,18 @@ def _split_lines(text: str, path: Path) -> tuple[dict[str, str], dict[str, int],
         elif header is None:
             header = (number, stripped)
         elif len(rows) == MAX_POINTS:
-            raise HilError(f"{path}:{number}: more than {MAX_POINTS} points (the limit of a point file)")
+            raise TrackError(f"{path}:{number}: more than {MAX_POINTS} points (the limit of a point file)")
         else:
             rows.append((number, stripped))
     if header is None:
-        raise HilError(f"{path}: no header row (expected columns {X_COLUMNS[0]}, {Y_COLUMNS[0]})")
+        raise TrackError(f"{path}: no header row (expected columns {X_COLUMNS[0]}, {Y_COLUMNS[0]})")
     return meta, meta_lines, header, rows
 
 
 def _columns(names: list[str], path: Path, line: int) -> list[int]:
     """Indices of the x, y (and arc-length, if present) columns."""
     if all(_is_number(name) for name in names):
-        raise HilError(f"{path}:{line}: expected a header row naming the columns "
+        raise TrackError(f"{path}:{line}: expected a header row naming the columns "
                        f"({X_COLUMNS[0]}, {Y_COLUMNS[0]}), found numbers")
     columns = []
     for wanted in (X_COLUMNS, Y_COLUMNS, S_COLUMNS):
@@ -125,7 +114,7 @@ def _columns(names: list[str], path: Path, line: int) -> list[int]:
         if found:
             columns.append(found[0])
         elif wanted is not S_COLUMNS:
-            raise HilError(f"{path}:{line}: no column {' or '.join(wanted)} (units mm) in the header"
+            raise TrackError(f"{path}:{line}: no column {' or '.join(wanted)} (units mm) in the header"
                            f"{_header_names(names)}")
     return columns
 
@@ -149,7 +138,7 @@ def _parse_rows(rows: list[Line], delimiter: str, names: list[str], columns: lis
     for r, (number, row) in enumerate(rows):
         fields = row.split(delimiter)
         if len(fields) != len(names):
-            raise HilError(f"{path}:{number}: expected {len(names)} fields ({delimiter!r}-separated), "
+            raise TrackError(f"{path}:{number}: expected {len(names)} fields ({delimiter!r}-separated), "
                            f"found {len(fields)}")
         for c, index in enumerate(columns):
             out[r, c] = _number(fields[index].strip(), names[index], path, number)
@@ -160,9 +149,9 @@ def _number(text: str, column: str, path: Path, line: int) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise HilError(f"{path}:{line}: column {column}: {_clip(text)!r} is not a number") from None
+        raise TrackError(f"{path}:{line}: column {column}: {_clip(text)!r} is not a number") from None
     if not math.isfinite(value):
-        raise HilError(f"{path}:{line}: column {column}: non-finite value {_clip(text)!r}")
+        raise TrackError(f"{path}:{line}: column {column}: non-finite value {_clip(text)!r}")
     return value
 
 
@@ -195,5 +184,5 @@ def _line_width(meta: dict[str, str], meta_lines: dict[str, int], path: Path) ->
         return None
     width = _number(meta["line_width_mm"], "line_width_mm", path, meta_lines["line_width_mm"])
     if width <= 0:
-        raise HilError(f"{path}:{meta_lines['line_width_mm']}: line_width_mm must be positive, found {width:g}")
+        raise TrackError(f"{path}:{meta_lines['line_width_mm']}: line_width_mm must be positive, found {width:g}")
     return width

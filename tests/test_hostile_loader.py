@@ -345,8 +345,8 @@ def test_a_name_the_system_refuses_is_one_problem_and_the_next_file_is_still_che
     ("x_mm,y_mm\n0,0\n1\x002,1\n", ":3: not a text point file (control character 0x00)"),
 ])
 def test_point_file_errors_do_not_quote_the_file(tmp_path: Path, text: str, message: str) -> None:
-    from device_models.track_io import read_points
     from hil.errors import HilError
+    from hil.track_build import read_points
 
     path = write(tmp_path / "p.csv", text)
     with pytest.raises(HilError) as info:
@@ -357,9 +357,10 @@ def test_point_file_errors_do_not_quote_the_file(tmp_path: Path, text: str, mess
 def test_point_file_has_a_point_limit(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from device_models import track_io
     from hil.errors import HilError
+    from hil.track_build import read_points
 
     monkeypatch.setattr(track_io, "MAX_POINTS", 3)
     path = write(tmp_path / "p.csv", "x_mm,y_mm\n# comment\n0,0\n1,0\n2,0\n3,0\n")
     with pytest.raises(HilError) as info:
-        track_io.read_points(path)
+        read_points(path)
     assert str(info.value) == f"{path}:6: more than 3 points (the limit of a point file)"

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from device_models.track_io import read_points
 from hil.errors import HilError
+from hil.track_build import read_points
 
 ROBOTRACE = Path(__file__).resolve().parents[1] / "scenarios" / "tracks" / "robotrace"
 
