@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from device_models.track import build_track
 from hil.scenario import TrackSpec
+from hil.track_build import build_track
 
 TRACKS = Path(__file__).resolve().parent.parent / "scenarios" / "tracks" / "robotrace"
 

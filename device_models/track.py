@@ -1,14 +1,12 @@
 """Track geometry: the centreline, its arc length, heading and curvature, and fast queries.
 
-``build_track(spec, base_dir)`` turns a :class:`~hil.scenario.TrackSpec` into a
-:class:`Track`. Units are SI inside: metres, radians, 1/m.
+``make_track(description)`` turns a :class:`~device_models.track_description.TrackDescription`
+(SI units: metres, radians, 1/m) into a :class:`Track`; the rig builds its description from a
+scenario, checks its own limits and reads point files in ``hil.track_build``. The centreline
+itself is built in :mod:`device_models.track_geometry`.
 
-The centreline is a polyline ``xy`` (N, 2) with arc length ``s`` (N,). Inline
-segments give straights, arcs sampled so that no chord deviates more than
-:data:`SAGITTA_M` from the true arc (the arc length ``s`` is the exact one), and
-zero-radius corners (the heading jumps by exactly ±90° at one vertex). A point
-file gives the vertices directly. A closed track repeats its first vertex at the
-end (``xy[-1] == xy[0]``, ``s[-1] == length_m``).
+The centreline is a polyline ``xy`` (N, 2) with arc length ``s`` (N,). A closed track repeats
+its first vertex at the end (``xy[-1] == xy[0]``, ``s[-1] == length_m``).
 
 Queries: :meth:`Track.cursor` gives a :class:`TrackCursor`, a pure-Python object for
 the control loop (a piece hint plus a precomputed spatial grid; see its docstring);
@@ -22,25 +20,18 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left, bisect_right
-from dataclasses import dataclass
 from functools import cached_property
 from math import atan2, floor, hypot
-from pathlib import Path
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from device_models.track_io import DUPLICATE_MM, PointFile
-from hil import limits
-from hil.errors import HilError
-from hil.scenario import Arc, Straight, TrackSpec
-from hil.track_build import read_points
+from device_models.track_description import PointList, TrackDescription
+from device_models.track_geometry import SAGITTA_M, Centreline, centreline, wrap
 
-SAGITTA_M = 0.04e-3  # chord-to-arc deviation of sampled arcs (< 0.05 mm)
-CURVATURE_HALF_WINDOW_M = 0.025  # point files: curvature from chords of 25 mm (a 50 mm window)
-CORNER_TURN_RAD = math.radians(45.0)  # point files: one vertex turning more is a zero-radius corner
-CLOSE_TOL_M = 0.5e-3  # a closed segment course must end this near its start
-CLOSE_HEADING_TOL_RAD = math.radians(0.5)
+__all__ = ["CHUNK_M", "CLOSE_PAIR_RADIUS_M", "REACH_M", "SAGITTA_M", "Track", "TrackCursor", "close_pair_count",
+           "make_track"]
+
 COLLINEAR_TOL_M = 1e-6  # vertices this close to a straight piece are merged for the queries
 SAMPLE_SPACING_M = 0.005  # dense resampling for Track.project
 MAX_PIECE_M = 0.05  # longer straight pieces are cut, so that a crossing spoils few of them
@@ -49,256 +40,57 @@ CELL_M = 0.02  # cursor grid cell
 REACH_M = 0.12  # default cursor reach: farther points get lateral = inf
 _KEY = 1 << 22  # grid key = ix * _KEY + iy
 _WALK = 3  # pieces a cursor walks from its hint before asking the grid
-_TAU = 2.0 * math.pi
+CLOSE_PAIR_RADIUS_M = 2.0 * REACH_M + CHUNK_M  # chunks this near each other can share a cursor grid cell
 
 
-# --------------------------------------------------------------------------- building
-@dataclass
-class _Polyline:
-    """Vertices with arc length, unwrapped heading (leaving / reaching each vertex) and curvature."""
+def make_track(description: TrackDescription) -> Track:
+    """The :class:`Track` of ``description`` (:class:`~device_models.errors.TrackError` if it makes none).
 
-    xy: np.ndarray
-    s: np.ndarray
-    heading: np.ndarray  # tangent leaving the vertex (after the turn at a corner)
-    heading_in: np.ndarray  # tangent reaching the vertex (before the turn at a corner)
-    curvature: np.ndarray
-    corners: np.ndarray  # vertex indices of zero-radius corners
-    corner_turns: np.ndarray  # +1 left, -1 right
+    No bounds are checked here: a caller building from untrusted input checks the centreline's
+    length before the track is made (:func:`~device_models.track_geometry.centreline`, then
+    :class:`Track`) and :func:`close_pair_count` before any query, as ``hil.track_build`` does.
+    """
+    return Track(centreline(description), description)
 
 
-def build_track(spec: TrackSpec, base_dir: Path) -> Track:
-    """The :class:`Track` of ``spec``; point files are relative to ``base_dir``."""
-    if spec.segments is not None:
-        line = _segment_polyline(spec)
-        _check_length(line)
-        return _check_overlap(Track(line, closed=spec.closed, line_width_m=spec.line_width_mm / 1000.0,
-                                    marker_spacing_m=spec.marker_spacing_mm / 1000.0, source="segments"))
-    points = read_points(Path(base_dir) / spec.file)
-    xy = points.xy_mm / 1000.0
-    if "start" in spec.model_fields_set:
-        xy = _place(xy, spec)
-    line = _point_polyline(xy, spec.closed)
-    _check_length(line)
-    return _check_overlap(Track(line, closed=spec.closed, line_width_m=spec.line_width_mm / 1000.0,
-                                marker_spacing_m=spec.marker_spacing_mm / 1000.0, source=str(points.path),
-                                file=points))
+def close_pair_count(track: Track) -> int:
+    """How many pairs of the track's :data:`CHUNK_M` chunks lie within :data:`CLOSE_PAIR_RADIUS_M`.
 
-
-def _check_length(line: _Polyline) -> None:
-    """A course of (near) no length, or longer than the limit, is no course (before anything is built on it)."""
-    length_mm = 1e3 * float(line.s[-1])
-    if not length_mm <= limits.MAX_COURSE_MM:
-        raise HilError(f"the course is {length_mm / 1e6:.3g} km long; the limit is {limits.MAX_COURSE_MM / 1e6:g} km")
-    if length_mm < limits.MIN_COURSE_MM:
-        raise HilError(f"the course is {length_mm:.3g} mm long: a lap needs at least {limits.MIN_COURSE_MM:g} mm "
-                       f"of line")
-
-
-def _check_overlap(track: Track) -> Track:
-    """A line that lies over itself again and again (hairpins on hairpins) would make the queries'
-    index take minutes and gigabytes: its pieces' close pairs are counted (no pair is made) and bounded."""
+    A line that lies over itself again and again (hairpins on hairpins) would make the queries'
+    index take minutes and gigabytes; this count (no pair is made) bounds that work beforehand.
+    """
     pc = track._pieces
     mid = (pc.chunk0 + pc.chunk1) / 2.0
-    pairs = int(cKDTree(mid).count_neighbors(cKDTree(mid), 2.0 * REACH_M + CHUNK_M))
-    if pairs > limits.MAX_CLOSE_PAIRS:
-        raise HilError(f"the line runs over itself too often: {limits.count_text(pairs)} pairs of its "
-                       f"{CHUNK_M * 1e3:g} mm pieces are within {(2.0 * REACH_M + CHUNK_M) * 1e3:g} mm of each other; "
-                       f"the limit is {limits.count_text(limits.MAX_CLOSE_PAIRS)} (a course without such knots has "
-                       f"about 50 per piece)")
-    return track
+    return int(cKDTree(mid).count_neighbors(cKDTree(mid), CLOSE_PAIR_RADIUS_M))
 
 
-def _place(xy: np.ndarray, spec: TrackSpec) -> np.ndarray:
-    """Move a point file rigidly so that its first point and first direction match ``spec.start``."""
-    d = xy[1] - xy[0]
-    rot = math.radians(spec.start.heading_deg) - math.atan2(d[1], d[0])
-    c, s = math.cos(rot), math.sin(rot)
-    local = xy - xy[0]
-    return np.column_stack([c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]]) + \
-        np.array([spec.start.x_mm, spec.start.y_mm]) / 1000.0
-
-
-class _SegmentBuilder:
-    """Walks the inline segments from the start pose, appending vertices."""
-
-    def __init__(self, x: float, y: float, heading: float) -> None:
-        self.x, self.y, self.th, self.s = x, y, heading, 0.0
-        self.xy, self.ss, self.heading, self.heading_in, self.curvature = [(x, y)], [0.0], [heading], [heading], [0.0]
-        self.corners: list[int] = []
-        self.turns: list[int] = []
-        self.last_corner = False
-
-    def add(self, x: float, y: float, ds: float, heading: float, curvature: float) -> None:
-        self.x, self.y, self.th = x, y, heading
-        self.s += ds
-        self.xy.append((x, y))
-        self.ss.append(self.s)
-        self.heading.append(heading)
-        self.heading_in.append(heading)
-        self.curvature.append(curvature)
-
-    def straight(self, length: float) -> None:
-        self.curvature[-1] = 0.0  # a vertex carries the curvature of the segment leaving it
-        self.add(self.x + length * math.cos(self.th), self.y + length * math.sin(self.th), length, self.th, 0.0)
-        self.last_corner = False
-
-    def arc(self, radius: float, angle: float) -> None:
-        side = math.copysign(1.0, angle)
-        n = max(1, math.ceil(abs(angle) / (2.0 * math.acos(max(-1.0, 1.0 - SAGITTA_M / radius)))))
-        cx, cy = self.x - side * radius * math.sin(self.th), self.y + side * radius * math.cos(self.th)
-        th0, k = self.th, side / radius
-        self.curvature[-1] = k
-        for i in range(1, n + 1):
-            th = th0 + angle * i / n
-            self.add(cx + side * radius * math.sin(th), cy - side * radius * math.cos(th),
-                     radius * abs(angle) / n, th, k)
-        self.last_corner = False
-
-    def corner(self, turn: int, where: str) -> None:
-        if len(self.xy) == 1:
-            raise HilError(f"{where}: a course cannot start with a corner")
-        if self.last_corner:
-            raise HilError(f"{where}: two corners in a row (a corner needs a segment on each side)")
-        self.th += turn * math.pi / 2.0
-        self.heading[-1] = self.th
-        self.corners.append(len(self.xy) - 1)
-        self.turns.append(turn)
-        self.last_corner = True
-
-    def close(self) -> None:
-        """Snap the end onto the start; the end heading must continue into the start heading."""
-        gap = math.hypot(self.x - self.xy[0][0], self.y - self.xy[0][1])
-        if gap > CLOSE_TOL_M:
-            raise HilError(f"track.segments: the course is closed but its end is {gap * 1000:.1f} mm from its start "
-                           f"(turns sum to {math.degrees(self.th - self.heading[0]):.1f}°)")
-        mismatch = _wrap(self.th - self.heading[0])
-        if abs(mismatch) > CLOSE_HEADING_TOL_RAD:
-            raise HilError(f"track.segments: the course is closed but its end heading differs from the start "
-                           f"heading by {math.degrees(mismatch):.1f}°")
-        self.xy[-1] = self.xy[0]
-        self.curvature[-1] = self.curvature[0]
-
-    def polyline(self) -> _Polyline:
-        return _Polyline(np.array(self.xy), np.array(self.ss), np.array(self.heading), np.array(self.heading_in),
-                         np.array(self.curvature), np.array(self.corners, dtype=int),
-                         np.array(self.turns, dtype=float))
-
-
-def _segment_polyline(spec: TrackSpec) -> _Polyline:
-    start = spec.start
-    b = _SegmentBuilder(start.x_mm / 1000.0, start.y_mm / 1000.0, math.radians(start.heading_deg))
-    for i, seg in enumerate(spec.segments):
-        if isinstance(seg, Straight):
-            b.straight(seg.straight.length_mm / 1000.0)
-        elif isinstance(seg, Arc):
-            b.arc(seg.arc.radius_mm / 1000.0, math.radians(seg.arc.angle_deg))
-        else:
-            b.corner(1 if seg.corner == "left" else -1, f"track.segments[{i}]")
-    if b.last_corner and not spec.closed:
-        raise HilError(f"track.segments[{len(spec.segments) - 1}]: an open course cannot end with a corner")
-    if spec.closed:
-        b.close()
-    return b.polyline()
-
-
-def _point_polyline(xy: np.ndarray, closed: bool) -> _Polyline:
-    """Heading and curvature of a point file's vertices (thesis eqs 3.2–3.5)."""
-    if closed:
-        if math.hypot(*(xy[-1] - xy[0])) < DUPLICATE_MM / 1000.0:
-            xy = xy[:-1]
-        xy = np.vstack([xy, xy[:1]])
-    d = np.diff(xy, axis=0)
-    ds = np.hypot(d[:, 0], d[:, 1])  # eq 3.5: Δs
-    s = np.concatenate([[0.0], np.cumsum(ds)])  # s_i = s_{i-1} + Δs
-    alpha = np.arctan2(d[:, 1], d[:, 0])  # eqs 3.2–3.3, with atan2
-    turn = np.zeros(len(xy))  # Δα at each vertex (eq 3.4), wrapped into (−π, π]
-    turn[1:-1] = _wrap(np.diff(alpha))
-    if closed:
-        turn[0] = turn[-1] = _wrap(alpha[0] - alpha[-1])
-    sharp = np.abs(turn) > CORNER_TURN_RAD
-    piece_dir = alpha[0] + np.concatenate([[0.0], np.cumsum(turn[1:-1])])  # unwrapped direction of each piece
-    heading_in = np.concatenate([[piece_dir[0] - turn[0]], piece_dir])
-    heading = np.concatenate([piece_dir, [piece_dir[-1] + turn[-1]]])
-    heading[~sharp] -= turn[~sharp] / 2.0  # a vertex's tangent bisects its two pieces
-    heading_in[~sharp] += turn[~sharp] / 2.0
-    corners = np.flatnonzero(sharp[:-1] if closed else sharp)  # a closing corner is reported once, at vertex 0
-    curvature = _chord_curvature(xy, s, closed, s[corners])
-    return _Polyline(xy, s, heading, heading_in, curvature, corners, np.sign(turn[corners]))
-
-
-def _chord_curvature(xy: np.ndarray, s: np.ndarray, closed: bool, corner_s: np.ndarray) -> np.ndarray:
-    """Curvature at each vertex: eqs 3.2–3.5 on the two chords joining vertices about h apart.
-
-    For vertex i the chords run from the vertex nearest s_i − h to vertex i and on to
-    the vertex nearest s_i + h (h = :data:`CURVATURE_HALF_WINDOW_M`); K = Δα / Δs with
-    Δα the turn between the chords and Δs half the arc length spanned. Three points
-    of a circle give exactly 1/R, so the curvature is exact inside an arc longer than
-    2h and averaged over 2h elsewhere; a point noise σ gives a curvature noise of about
-    2σ/h². The window stops at the ends of an open course and at corners (a corner
-    vertex gets the curvature of the side leaving it).
-    """
-    n, length = len(s), s[-1]
-    lo, hi = s - CURVATURE_HALF_WINDOW_M, s + CURVATURE_HALF_WINDOW_M
-    if not closed:
-        lo, hi = np.maximum(lo, 0.0), np.minimum(hi, length)
-    if len(corner_s):
-        cs = np.concatenate([corner_s - length, corner_s, corner_s + length]) if closed else corner_s
-        i = np.searchsorted(cs, s, side="right")
-        lo = np.maximum(lo, np.where(i > 0, cs[np.maximum(i - 1, 0)], -np.inf))
-        hi = np.minimum(hi, np.where(i < len(cs), cs[np.minimum(i, len(cs) - 1)], np.inf))
-    if closed:  # three laps of vertices, so that the windows need no wrapping
-        ext_s = np.concatenate([s[:-1] - length, s[:-1], s[:-1] + length])
-        ext_xy = np.vstack([xy[:-1], xy[:-1], xy[:-1]])
-        own = np.arange(n) + n - 1
-    else:
-        ext_s, ext_xy, own = s, xy, np.arange(n)
-    ia, ic = _nearest_index(ext_s, lo), _nearest_index(ext_s, hi)
-    ib = np.where((lo < s) & (s < hi), own, _nearest_index(ext_s, (lo + hi) / 2.0))
-    a, b, c = ext_xy[ia], ext_xy[ib], ext_xy[ic]
-    turn = _wrap(np.arctan2(c[:, 1] - b[:, 1], c[:, 0] - b[:, 0]) - np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0]))
-    ok = (ia < ib) & (ib < ic)
-    return np.where(ok, turn / np.where(ok, (ext_s[ic] - ext_s[ia]) / 2.0, 1.0), 0.0)
-
-
-def _nearest_index(s: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Index of the value of the sorted ``s`` nearest each ``q``."""
-    j = np.clip(np.searchsorted(s, q), 1, len(s) - 1)
-    return np.where(q - s[j - 1] <= s[j] - q, j - 1, j)
-
-
-def _wrap(angle):
-    """Angle(s) wrapped into (−π, π]."""
-    return np.pi - np.mod(np.pi - angle, 2.0 * np.pi) if isinstance(angle, np.ndarray) else \
-        math.pi - (math.pi - angle) % (2.0 * math.pi)
-
-
-# --------------------------------------------------------------------------- the track
 class Track:
-    """A track's centreline (SI units). Built by :func:`build_track`.
+    """A track's centreline (SI units). Built by :func:`make_track`.
 
     Attributes: ``xy`` (N, 2) vertices, ``s`` (N,) arc length, ``heading`` (N,)
     unwrapped tangent direction at each vertex (the one leaving it at a corner),
     ``curvature`` (N,) 1/m, positive to the left (segments: exactly 1/R on arcs,
     0 on straights, each vertex the curvature of the segment leaving it; point
-    files: see :func:`_chord_curvature`), ``length_m``, ``closed``, ``line_width_m``
-    (the scenario's), ``file_line_width_m`` (what a point file said, or None),
+    files: see :func:`~device_models.track_geometry._chord_curvature`), ``length_m``, ``closed``,
+    ``line_width_m`` (the description's), ``file_line_width_m`` (what a point file said, or None),
     ``markers_s`` (every marker spacing from s = 0), ``corners_s`` and ``corner_turns``
     (arc length and turn sign, +1 left / −1 right, of the zero-radius right angles;
     in a point file, any vertex turning more than 45°), ``source`` (the point file's
     path, or ``"segments"``), ``meta`` (a point file's ``# key value`` comments).
     """
 
-    def __init__(self, line: _Polyline, *, closed: bool, line_width_m: float, marker_spacing_m: float,
-                 source: str, file: PointFile | None = None) -> None:
+    def __init__(self, line: Centreline, description: TrackDescription) -> None:
+        points: PointList | None = description.points
+        closed, marker_spacing_m = description.closed, description.marker_spacing_m
         self.xy, self.s, self.heading, self.curvature = line.xy, line.s, line.heading, line.curvature
         self._heading_in = line.heading_in
         self._corner_idx = line.corners
         self.length_m = float(line.s[-1])
         self.closed = closed
-        self.line_width_m = line_width_m
-        self.source = source
-        self.file_line_width_m = None if file is None or file.line_width_mm is None else file.line_width_mm / 1000.0
-        self.meta = {} if file is None else dict(file.meta)
+        self.line_width_m = description.line_width_m
+        self.source = "segments" if points is None else points.source
+        self.file_line_width_m = None if points is None else points.line_width_m
+        self.meta = {} if points is None else dict(points.meta)
         corners_s = np.where(line.corners == len(line.s) - 1, 0.0, line.s[line.corners])  # closing corner at 0
         order = np.argsort(corners_s, kind="stable")
         self.corners_s, self.corner_turns = corners_s[order], line.corner_turns[order]
@@ -315,7 +107,7 @@ class Track:
 
     def start_pose(self) -> tuple[float, float, float]:
         """(x, y, θ) of the first point, θ in (−π, π]."""
-        return float(self.xy[0, 0]), float(self.xy[0, 1]), float(_wrap(float(self.heading[0])))
+        return float(self.xy[0, 0]), float(self.xy[0, 1]), float(wrap(float(self.heading[0])))
 
     def pose_at(self, s):
         """(x, y, θ) at arc length ``s`` (scalar or array): on the polyline, θ interpolated, in (−π, π].
@@ -328,7 +120,7 @@ class Track:
         u = (q - self.s[j]) / (self.s[j + 1] - self.s[j])
         x = self.xy[j, 0] + u * (self.xy[j + 1, 0] - self.xy[j, 0])
         y = self.xy[j, 1] + u * (self.xy[j + 1, 1] - self.xy[j, 1])
-        th = _wrap(np.asarray(self.heading[j] + u * (self._heading_in[j + 1] - self.heading[j])))
+        th = wrap(np.asarray(self.heading[j] + u * (self._heading_in[j + 1] - self.heading[j])))
         if q.ndim == 0:
             return float(x), float(y), float(th)
         return x, y, th
@@ -383,9 +175,9 @@ class _Pieces:
         self.s_per_m = (vertex_s[1:] - self.s0) / self.length
         direction = np.arctan2(d[:, 1], d[:, 0])
         start_turn = np.zeros(len(self.length))  # turn at each piece's start vertex
-        start_turn[1:] = _wrap(np.diff(direction))
+        start_turn[1:] = wrap(np.diff(direction))
         if closed:
-            start_turn[0] = _wrap(direction[0] - direction[-1])
+            start_turn[0] = wrap(direction[0] - direction[-1])
         self.end_turn = np.append(start_turn[1:], start_turn[0] if closed else 0.0)
         self.tan_start = np.tan(np.clip(start_turn, -3.14159, 3.14159) / 2.0)  # bisector slope, tan(β/2)
         self.tan_end = np.append(self.tan_start[1:], self.tan_start[0] if closed else 0.0)

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from device_models.track import build_track
 from hil import safe_read
 from hil.errors import HilError
 from hil.evaluation import RunEvaluation, evaluate
@@ -21,7 +20,7 @@ from hil.runner import RunOutcome, RunPlan, execute
 from hil.scenario import TrackSpec
 from hil.scenario_loader import LoadedScenario, load_scenario
 from hil.specs import Verdict, judge
-from hil.track_build import read_points
+from hil.track_build import build_track, read_points
 
 POINT_FILE_SUFFIXES = (".tsv", ".csv", ".txt")
 CLOSE_GAP_MM = 10.0       # a point file whose ends are nearer than this (or 3 point spacings) ...

@@ -21,11 +21,12 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from device_models.track import Track, build_track
+from device_models.track import Track
 from hil.errors import HilError
 from hil.safe_read import MiB, Unreadable, check_name, read_text, resolve, visible
 from hil.safe_read import problem as file_problem
 from hil.scenario import SEGMENT_KINDS, Scenario
+from hil.track_build import build_track
 
 FieldPath = tuple[str | int, ...]
 Source = tuple[str, int | None]  # (file as shown to the user, 1-based line)

@@ -7,9 +7,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from device_models.track import build_track
 from hil.course_progress import COURSE_ORDER, LAP_DONE, ONGOING, WRONG_WAY, CourseProgress
 from hil.scenario import TrackSpec
+from hil.track_build import build_track
 
 DT = 1e-3
 OFFSET = 0.125

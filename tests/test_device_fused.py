@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from device_models.frames import ActuatorFrame
-from device_models.track import build_track
 from device_models.world import World
 from device_models.world_fused import FusedWorld
 from hil.model_params import world_params
 from hil.scenario import Scenario, TrackSpec
 from hil.scenario_loader import load_scenario
+from hil.track_build import build_track
 
 HERE = Path(__file__).parent
 ROOT = HERE.parent

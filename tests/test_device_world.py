@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from device_models.frames import ADC_VREF_V, GYRO_DPS_PER_DIGIT, ActuatorFrame
-from device_models.track import build_track
 from device_models.world_fused import FusedWorld
 from hil.model_params import world_params
 from hil.scenario import FaultSpec, PlantSpec, Scenario, TrackSpec
+from hil.track_build import build_track
 
 HERE = Path(__file__).parent
 

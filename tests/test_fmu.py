@@ -23,7 +23,6 @@ from test_device_fused import commands, same, state
 
 from device_models.fmu_plant import FmuPlant
 from device_models.frames import ActuatorFrame
-from device_models.track import build_track
 from device_models.world import World
 from device_models.world_fused import FusedWorld
 from hil.api import run_plan
@@ -33,6 +32,7 @@ from hil.plant import with_plant
 from hil.runner import expand_runs
 from hil.scenario import FmuSpec, Scenario, TrackSpec
 from hil.scenario_loader import load_scenario
+from hil.track_build import build_track
 
 HERE = Path(__file__).parent
 ROOT = HERE.parent

@@ -12,10 +12,10 @@ import pytest
 import yaml
 from pydantic import BaseModel
 
-from device_models.track import build_track
 from hil.commands.schema import render
 from hil.scenario import Arc, Corner, Scenario, Straight
 from hil.scenario_loader import ScenarioError, check_file, load_scenario
+from hil.track_build import build_track
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"

@@ -157,8 +157,8 @@ def test_a_firmware_that_stops_itself_ends_the_lap_at_once(tmp_path):
 
 # --------------------------------------------------------------------------- right-angle windows
 def _track(segments, closed=False):
-    from device_models.track import build_track
     from hil.scenario import TrackSpec
+    from hil.track_build import build_track
 
     return build_track(TrackSpec(segments=segments, closed=closed), Path("."))
 

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from device_models.track import SAGITTA_M, build_track
+from device_models.track import SAGITTA_M
 from hil.errors import HilError
 from hil.scenario import TrackSpec
-from hil.track_build import read_points
+from hil.track_build import build_track, read_points
 
 ROBOTRACE = Path(__file__).resolve().parents[1] / "scenarios" / "tracks" / "robotrace"
 # nominal minimum radius of each course (its tightest arcs), mm

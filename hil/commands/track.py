@@ -10,14 +10,14 @@ from typing import Any
 
 import numpy as np
 
-from device_models.track import Track, build_track
+from device_models.track import Track
 from hil import safe_read
 from hil.errors import HilError
 from hil.feasibility import course_figures
 from hil.output_paths import RRD_HEAD, check_output
 from hil.scenario import TrackSpec
 from hil.scenario_loader import load_scenario
-from hil.track_build import read_points
+from hil.track_build import build_track, read_points
 
 SCENARIO_SUFFIXES = (".yaml", ".yml")
 DEFAULT_OUT = Path("out")
