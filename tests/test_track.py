@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from device_models.track import SAGITTA_M
+from device_models.track_records import ArcLookup, LineRecord, PieceRecord, VertexRecord
 from hil.errors import HilError
 from hil.scenario import TrackSpec
 from hil.track_build import build_track, read_points
@@ -371,12 +372,27 @@ def test_nearest_bar_on_random_polylines(tmp_path, seed):
 def test_bar_query_structures_of_a_segment_course(loop):
     """Both 100 mm arcs get a polar lookup; a straight cut into 50 mm pieces is one line where its clearances agree."""
     index = loop.cursor()._index
-    runs = {id(r): r for r in index.arcs if r is not None}
+    runs = {id(r): ArcLookup._make(r) for r in index.arcs if r is not None}
     assert len(runs) == 2
-    assert all(r[6] == 26 for r in runs.values())  # 28 chords each, less the two end ones
-    longest = max(index.lines, key=lambda line: len(line[12]))
-    assert len(longest[12]) == 18 and longest[4] == pytest.approx(0.9)  # the first straight, but its two ends
-    for line in index.lines:
-        members = index.records[line[11]:line[11] + len(line[12])]
-        assert all(index.lines[r[11]] is line for r in members)
-        assert all(r[7:9] == line[7:9] for r in members)
+    assert all(r.chord_count == 26 for r in runs.values())  # 28 chords each, less the two end ones
+    longest = LineRecord._make(max(index.lines, key=lambda line: len(LineRecord._make(line).starts)))
+    assert len(longest.starts) == 18 and longest.length == pytest.approx(0.9)  # the first straight, but its ends
+    for stored in index.lines:
+        line = LineRecord._make(stored)
+        members = [PieceRecord._make(r) for r in index.records[line.first:line.first + len(line.starts)]]
+        assert all(index.lines[r.number] is stored for r in members)
+        assert all((r.clear_left, r.clear_right) == (line.clear_left, line.clear_right) for r in members)
+
+
+def test_stored_records_are_plain_tuples_in_field_order(loop):
+    """The per-step code unpacks the records positionally (exact tuples unpack faster than NamedTuples)."""
+    index = loop.cursor()._index
+    arc = next(r for r in index.arcs if r is not None)
+    assert {type(r) for r in index.records} | {type(r) for r in index.lines} | {type(arc)} == {tuple}
+    assert len(index.records[0]) == len(PieceRecord._fields) and PieceRecord._fields[11] == "number"
+    assert len(index.lines[0]) == len(LineRecord._fields) and LineRecord._fields[11] == "first"
+    assert ArcLookup._fields[:7] + ArcLookup._fields[12:13] == (
+        "cx", "cy", "cos_mid", "sin_mid", "per_rad", "half_count", "chord_count", "first")
+    assert ArcLookup._make(arc).before in index.records and ArcLookup._make(arc).after in index.records
+    vertex = next(v for v in index.vertices if v is not None)
+    assert type(vertex) is tuple and len(vertex) == len(VertexRecord._fields)
