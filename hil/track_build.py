@@ -71,18 +71,18 @@ def read_points(path: str | Path) -> PointFile:
 
 def describe(spec: TrackSpec, points: PointFile | None = None) -> TrackDescription:
     """The SI description of ``spec``; ``points`` are its point file's, read (None for inline segments)."""
-    look = {"closed": spec.closed, "line_width_m": spec.line_width_mm / 1000.0,
-            "marker_spacing_m": spec.marker_spacing_mm / 1000.0}
+    closed, width_m, spacing_m = spec.closed, spec.line_width_mm / 1000.0, spec.marker_spacing_mm / 1000.0
     if spec.segments is not None:
         return TrackDescription(segments=tuple(_segment(seg) for seg in spec.segments), start=_pose(spec.start),
-                                **look)
+                                closed=closed, line_width_m=width_m, marker_spacing_m=spacing_m)
     if points is None:
         raise ValueError("describe: a point-file track needs its points (read_points)")
     listed = PointList(xy_m=points.xy_mm / 1000.0, source=str(points.path), meta=points.meta,
                        line_width_m=None if points.line_width_mm is None else points.line_width_mm / 1000.0)
     # a point file stays where its points are unless the scenario gives a start pose
     start = _pose(spec.start) if "start" in spec.model_fields_set else None
-    return TrackDescription(points=listed, start=start, **look)
+    return TrackDescription(points=listed, start=start, closed=closed, line_width_m=width_m,
+                            marker_spacing_m=spacing_m)
 
 
 def _segment(seg: Straight | Arc | Corner) -> Segment:
