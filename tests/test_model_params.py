@@ -16,7 +16,6 @@ from hil.model_params import fmu_params, model_errors, plant_quantities, world_p
 from hil.scenario import FmuSpec, Scenario
 
 ROOT = Path(__file__).resolve().parent.parent
-TRACK_MODULES = {"track.py", "track_io.py"}  # moved off hil separately
 
 
 def scenario(**sections) -> Scenario:
@@ -26,8 +25,6 @@ def scenario(**sections) -> Scenario:
 def test_the_models_import_nothing_from_hil():
     for package in ("device_models", "firmware_ref"):
         for path in sorted((ROOT / package).glob("*.py")):
-            if path.name in TRACK_MODULES:
-                continue
             for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
                 names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
                     [node.module or ""] if isinstance(node, ast.ImportFrom) else []
