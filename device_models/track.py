@@ -26,7 +26,9 @@ lateral distance is to the left of the line's direction of travel.
 
 from __future__ import annotations
 
+import hashlib
 import math
+from collections import OrderedDict
 from functools import cached_property
 
 import numpy as np
@@ -41,6 +43,7 @@ __all__ = ["CELL_M", "CHUNK_M", "CLOSE_PAIR_RADIUS_M", "REACH_M", "SAGITTA_M", "
            "TrackCursor", "close_pair_count", "make_track"]
 
 CLOSE_PAIR_RADIUS_M = 2.0 * REACH_M + CHUNK_M  # chunks this near each other can share a cursor grid cell
+SHARED_GEOMETRIES = 4  # query structures kept per process for tracks of the same centreline (LRU)
 
 
 def make_track(description: TrackDescription) -> Track:
@@ -96,7 +99,6 @@ class Track:
         self.markers_s = np.arange(n + 1) * marker_spacing_m
         if closed and n > 0 and abs(self.markers_s[-1] - self.length_m) < 1e-9:
             self.markers_s = self.markers_s[:-1]
-        self._indexes: dict[float, TrackIndex] = {}
 
     def min_radius_m(self) -> float:
         """Smallest radius of curvature, 1/max|curvature| (zero-radius corners excluded; inf if none)."""
@@ -125,9 +127,10 @@ class Track:
 
     def cursor(self, reach_m: float = REACH_M) -> TrackCursor:
         """A new :class:`TrackCursor` (one per robot); points farther than ``reach_m`` get lateral = inf."""
-        if reach_m not in self._indexes:
-            self._indexes[reach_m] = TrackIndex(self._pieces, reach_m)
-        return TrackCursor(self._indexes[reach_m])
+        indexes = self._shared[1]
+        if reach_m not in indexes:
+            indexes[reach_m] = TrackIndex(self._pieces, reach_m)
+        return TrackCursor(indexes[reach_m])
 
     def project(self, points) -> tuple[np.ndarray, np.ndarray]:
         """(lateral, s) of each of the (M, 2) ``points``: signed distance to the nearest line piece, arc length there.
@@ -141,6 +144,39 @@ class Track:
         """Where the centreline crosses itself: (x, y, s_a, s_b) with s_a < s_b."""
         return self._pieces.crossings()
 
-    @cached_property
+    @property
     def _pieces(self) -> QueryPieces:
-        return QueryPieces(self.xy, self.s, self.closed, self._corner_idx)
+        return self._shared[0]
+
+    @cached_property
+    def _shared(self) -> tuple[QueryPieces, dict[float, TrackIndex]]:
+        """The query pieces and cursor indexes of this centreline, shared by every track of the process
+        with the same one: building them takes ~0.3–1 s, and runs of a sweep, a budget or a test suite
+        load the same course again and again (in a worker, from a pickle). They are read-only."""
+        key = _geometry_key(self.xy, self.s, self.closed, self._corner_idx)
+        shared = _SHARED.get(key)
+        if shared is None:
+            shared = _SHARED[key] = (QueryPieces(self.xy, self.s, self.closed, self._corner_idx), {})
+            while len(_SHARED) > SHARED_GEOMETRIES:
+                _SHARED.popitem(last=False)
+        _SHARED.move_to_end(key)
+        return shared
+
+    def __getstate__(self) -> dict:
+        """Pickled without the query structures: the receiving process builds or shares its own."""
+        state = self.__dict__.copy()
+        state.pop("_shared", None)
+        return state
+
+
+_SHARED: OrderedDict[bytes, tuple[QueryPieces, dict[float, TrackIndex]]] = OrderedDict()
+
+
+def _geometry_key(xy: np.ndarray, s: np.ndarray, closed: bool, corners: np.ndarray) -> bytes:
+    """A digest of everything the query structures are built from."""
+    digest = hashlib.blake2b(digest_size=20)
+    for array in (xy, s, corners):
+        digest.update(np.ascontiguousarray(array).tobytes())
+        digest.update(str(array.dtype).encode() + str(array.shape).encode())
+    digest.update(b"closed" if closed else b"open")
+    return digest.digest()

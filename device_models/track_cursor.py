@@ -42,6 +42,11 @@ class TrackCursor:
         self._next, self._prev = index.next, index.prev
         self.reach_m = index.reach
 
+    @property
+    def index(self) -> TrackIndex:
+        """The read-only index this cursor walks (shared by every cursor of the same centreline and reach)."""
+        return self._index
+
     def nearest(self, x: float, y: float) -> tuple[float, float]:
         """(lateral_m, s_m) of the nearest line point; (inf, nan) beyond reach."""
         ax, ay, ux, uy, length, ta, tb, wl, wr, s0, sk, _ = self._hint

@@ -396,3 +396,19 @@ def test_stored_records_are_plain_tuples_in_field_order(loop):
     assert ArcLookup._make(arc).before in index.records and ArcLookup._make(arc).after in index.records
     vertex = next(v for v in index.vertices if v is not None)
     assert type(vertex) is tuple and len(vertex) == len(VertexRecord._fields)
+
+
+def test_tracks_of_one_centreline_share_their_query_structures_and_answers():
+    """The index is built once per centreline and process (runs of a sweep unpickle the same track
+    again and again); a pickle carries no index, and the shared one answers exactly as a fresh one."""
+    import pickle
+
+    first = segments_track(straight(400), arc(150, 120), straight(300), arc(200, -90))
+    twin = segments_track(straight(400), arc(150, 120), straight(300), arc(200, -90))
+    other = segments_track(straight(400), arc(150, 121), straight(300), arc(200, -90))
+    a, b = first.cursor(), pickle.loads(pickle.dumps(twin)).cursor()
+    assert b.index is a.index and other.cursor().index is not a.index
+    assert len(pickle.dumps(first)) < len(pickle.dumps(first.xy)) * 6   # centreline arrays, no index
+    rng = np.random.default_rng(3)
+    for x, y in rng.uniform([-0.2, -0.3], [1.0, 0.6], size=(200, 2)):
+        assert a.nearest(x, y) == b.nearest(x, y)
