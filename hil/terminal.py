@@ -170,9 +170,10 @@ def _words(text: str) -> list[str]:
 
 
 def say(con: Console, text: str, style: str | None = None) -> None:
-    """Print a long line of plain text (a summary, a note) wrapped by :func:`wrap` at the console's width."""
+    """Print a long line of plain text (a summary, a note) wrapped by :func:`wrap` at the console's width;
+    a single word longer than a line (a path) is printed whole, not folded, so it can be copied."""
     for line in wrap(text, con.width):
-        con.print(escape(line), style=style)
+        con.print(escape(line), style=style, soft_wrap=True)
 
 
 # --------------------------------------------------------------------------- progress
