@@ -7,6 +7,8 @@ bytes that arrived (``b""`` on timeout); a vanished port raises ``PortLost``.
 
 from __future__ import annotations
 
+import errno
+import os
 import select
 import socket
 import time
@@ -16,6 +18,10 @@ from hil.errors import HilError
 
 CAN_FD_SIZES = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
 URL_POLL_S = 0.002   # a URL port without a descriptor is read in waits this long (a byte ends each at once)
+READ_SIZE = 4096
+WRITE_TIMEOUT_S = 2.0
+_POLL_IN = select.POLLIN | select.POLLERR | select.POLLHUP | select.POLLNVAL
+_AGAIN = (errno.EAGAIN, errno.EWOULDBLOCK, errno.EINPROGRESS, errno.EALREADY)
 
 
 class PortLost(HilError):
@@ -76,6 +82,12 @@ class SerialTransport:
         except (OSError, ValueError, AttributeError):  # URL handlers (loop://, rfc2217://) have no descriptor
             self._fd = None
             self._ser.timeout = URL_POLL_S
+        # a port with a descriptor (pyserial opens it non-blocking) is read and written with os.read/os.write
+        # and one poll only when nothing is there: pyserial's read and write cost 2–3 syscalls each
+        self._poll = None
+        if self._fd is not None:
+            self._poll = select.poll()
+            self._poll.register(self._fd, _POLL_IN)
         sock = getattr(self._ser, "_socket", None)   # pyserial's socket of a network URL (private, may be absent)
         self._sock = sock if isinstance(sock, socket.socket) and hasattr(socket, "TCP_QUICKACK") else None
         self._pace = Pacer(baud) if pace else None
@@ -95,29 +107,63 @@ class SerialTransport:
     def write(self, data: bytes) -> None:
         if self._pace:  # the bytes reach the far end when their last bit would have
             self._pace(len(data))
+        fd = self._fd
+        if fd is None:
+            try:
+                self._ser.write(data)
+            except self._errors as err:
+                raise PortLost(f"serial port {self.port}: write failed: {_reason(err)}") from None
+            return
         try:
-            self._ser.write(data)
-        except self._errors as err:
-            raise PortLost(f"serial port {self.port}: write failed: {_reason(err)}") from None
+            try:
+                n = os.write(fd, data)
+            except BlockingIOError:
+                n = 0
+            if n < len(data):
+                self._write_rest(fd, memoryview(data)[n:])
+        except OSError as err:  # worded as pyserial's
+            raise PortLost(f"serial port {self.port}: write failed: write failed: {err}") from None
+
+    def _write_rest(self, fd: int, rest: memoryview) -> None:
+        """The port's buffer is full: wait for room, at most ``WRITE_TIMEOUT_S`` in all (pyserial's write timeout)."""
+        deadline = time.monotonic() + WRITE_TIMEOUT_S
+        while rest:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select((), (fd,), (), left)[1]:
+                raise PortLost(f"serial port {self.port}: write failed: Write timeout")
+            try:
+                rest = rest[os.write(fd, rest):]
+            except BlockingIOError:
+                pass
 
     def read(self, timeout_s: float) -> bytes:
-        try:
-            if self._fd is None:  # short waits: a new timeout reconfigures an RFC 2217 port (a round trip)
-                deadline = time.perf_counter() + timeout_s
+        fd = self._fd
+        if fd is not None:
+            try:
+                if self._poll.poll(timeout_s * 1e3 if timeout_s > 0 else 0):
+                    data = os.read(fd, READ_SIZE)
+                    if data:
+                        return data
+                    raise PortLost(f"serial port {self.port}: device reports readiness to read but returned no data "
+                                   "(device disconnected or multiple access on port?)")
+                return b""
+            except OSError as err:
+                if err.errno in _AGAIN:
+                    return b""
+                raise PortLost(f"serial port {self.port}: read failed: {err}") from None
+        try:  # short waits: a new timeout reconfigures an RFC 2217 port (a round trip)
+            deadline = time.perf_counter() + timeout_s
+            self._quick_ack()
+            first = self._ser.read(1)
+            while not first and time.perf_counter() < deadline:
                 self._quick_ack()
                 first = self._ser.read(1)
-                while not first and time.perf_counter() < deadline:
-                    self._quick_ack()
-                    first = self._ser.read(1)
-                return first + self._ser.read(self._ser.in_waiting) if first else b""
-            if not select.select((self._fd,), (), (), timeout_s)[0]:
-                return b""
-            data: bytes = self._ser.read(4096)
-            return data
+            return first + self._ser.read(self._ser.in_waiting) if first else b""
         except self._errors as err:
             raise PortLost(f"serial port {self.port}: {_reason(err)}") from None
 
     def close(self) -> None:
+        self._fd = None   # then a read or write is pyserial's, on a closed port: PortLost
         try:
             self._ser.close()
         except self._errors:
