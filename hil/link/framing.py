@@ -7,6 +7,7 @@ after garbage or a lost byte. CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, as
 
 from __future__ import annotations
 
+import re
 from binascii import crc_hqx
 
 MAX_PAYLOAD = 1024           # bytes; a board needs one such buffer each way
@@ -26,6 +27,8 @@ def crc16(data: bytes) -> int:
 
 def cobs_encode(data: bytes) -> bytes:
     """Consistent Overhead Byte Stuffing: ``data`` without any zero byte, +1 byte per 254."""
+    if len(data) < 254:  # no block of 254: the hot path (every packet but long CONFIG and MAP_DATA)
+        return bytes(_stuff_short(data))
     out = bytearray()
     for block in data.split(b"\x00"):
         while len(block) >= 254:
@@ -37,7 +40,71 @@ def cobs_encode(data: bytes) -> bytes:
     return bytes(out)
 
 
+_ZERO_TO_ONE = bytes((1,)) + bytes(range(1, 256))
+_ZEROS_AT = re.compile(b"\x00*").match
+_ONE_RUNS = re.compile(b"\x01+")
+
+
+def _stuff_short(data: bytes) -> bytearray:
+    """``cobs_encode`` of fewer than 254 bytes, as a bytearray. Every zero becomes a code of 1 (a zero
+    follows at once) and the code before each block of other bytes is set to its length + 1: where
+    zeros come in runs (a frame of zero readings, zero floats) a run is skipped at once, else a split
+    visits each block."""
+    out = bytearray(b"\x01")
+    out += data.translate(_ZERO_TO_ONE)
+    if b"\x00\x00\x00" in data:
+        find, n = data.find, len(data)
+        i = _ZEROS_AT(data, 0).end()   # out[i] is the code before the block at data[i]
+        while i < n:
+            end = find(0, i)
+            if end < 0:
+                out[i] = n - i + 1
+                break
+            out[i] = end - i + 1
+            i = _ZEROS_AT(data, end).end()
+        return out
+    i = 0
+    for block in data.split(b"\x00"):
+        if block:
+            out[i] = len(block) + 1
+            i += len(block) + 1
+        else:
+            i += 1
+    return out
+
+
 def cobs_decode(data: bytes) -> bytes:
+    n = len(data)
+    out = bytearray(data)   # each code is the zero it stands for, and the first goes
+    i = 0
+    if b"\x01\x01\x01" in data:   # zeros in a row: a run of 1 codes is zeroed at once
+        match = _ONE_RUNS.match
+        while i < n:
+            code = data[i]
+            if code == 1:
+                end = match(data, i).end()
+                out[i:end] = bytes(end - i)
+                i = end
+                continue
+            if code == 0 or code == 255:
+                return _unstuff(data)
+            out[i] = 0
+            i += code
+    else:
+        while i < n:
+            code = data[i]
+            if code == 0 or code == 255:
+                return _unstuff(data)
+            out[i] = 0
+            i += code
+    if i > n:
+        raise FrameError("bad COBS code")
+    del out[:1]
+    return bytes(out)
+
+
+def _unstuff(data: bytes) -> bytes:
+    """``cobs_decode`` of any input, codes of 255 (blocks of 254 bytes, no zero after them) included."""
     out = bytearray()
     i, n = 0, len(data)
     while i < n:
@@ -58,7 +125,12 @@ def encode_packet(msg_type: int, seq: int, payload: bytes = b"") -> bytes:
         raise ValueError(f"payload of {len(payload)} B exceeds {MAX_PAYLOAD} B")
     body = bytes((msg_type, seq & 0xFF, seq >> 8)) + payload
     crc = crc_hqx(body, 0xFFFF)
-    return cobs_encode(body + bytes((crc & 0xFF, crc >> 8))) + DELIMITER
+    body += bytes((crc & 0xFF, crc >> 8))
+    if len(body) < 254:
+        out = _stuff_short(body)
+        out.append(0)
+        return bytes(out)
+    return cobs_encode(body) + DELIMITER
 
 
 def decode_packet(encoded: bytes) -> tuple[int, int, bytes]:
@@ -81,7 +153,7 @@ class Deframer:
 
     def feed(self, data: bytes) -> list[tuple[int, int, bytes]]:
         """The complete, valid packets that ``data`` finishes, in order."""
-        parts = (self._pending + data).split(DELIMITER)
+        parts = (self._pending + data if self._pending else data).split(DELIMITER)
         self._pending = parts.pop()
         if len(self._pending) > MAX_ENCODED:  # no delimiter for too long: garbage
             self._pending = b""
