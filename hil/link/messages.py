@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import math
 import struct
+from collections import deque
 from dataclasses import asdict, dataclass, fields
+from itertools import repeat
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -177,6 +180,16 @@ def sensor_unpacker(n_sensors: int, omit: int = 0):
     """``unpack(payload, frame)``: refills ``frame`` in place (omitted IMU vectors read 0)."""
     unpack, n = sensor_struct(n_sensors, omit).unpack, n_sensors
     kept = [name for bit, name in _IMU_PARTS if not omit & bit]
+    if not omit:  # the hot path: no loop over the IMU parts
+        a = 1 + n
+
+        def unpack_full(payload: bytes, f: SensorFrame) -> None:
+            v = unpack(payload)
+            f.t_us, f.adc = v[0], list(v[1:a])
+            f.enc_left, f.enc_right = v[a], v[a + 1]
+            f.gyro, f.accel, f.mag = list(v[a + 2:a + 5]), list(v[a + 5:a + 8]), list(v[a + 8:a + 11])
+            f.vbat_adc = v[a + 11]
+        return unpack_full
 
     def unpack_frame(payload: bytes, f: SensorFrame) -> None:
         v = unpack(payload)
@@ -210,6 +223,7 @@ _MASK = struct.Struct("<I")
 _ALL = (1 << len(TELEMETRY_FIELDS)) - 1
 _FULL = struct.Struct(f"<I{len(TELEMETRY_FIELDS)}f")
 _F32 = struct.Struct("<f")
+_TELEMETRY_VALUES = attrgetter(*TELEMETRY_FIELDS[:-1])
 
 
 def encode_telemetry(tel: Telemetry) -> bytes:
@@ -217,7 +231,7 @@ def encode_telemetry(tel: Telemetry) -> bytes:
 
     Never fails: a value beyond float32's range is sent as ±inf (as C's ``(float)`` rounds it), one
     that is not a number at all, or a stop reason not in ``STOP_REASONS``, as NaN (the rig reads "?")."""
-    values = [getattr(tel, name) for name in TELEMETRY_FIELDS[:-1]]
+    values = _TELEMETRY_VALUES(tel)
     reason = STOP_REASONS.index(tel.stop_reason) if tel.stop_reason in STOP_REASONS else math.nan
     try:
         return _FULL.pack(_ALL, *values, reason)
@@ -239,22 +253,26 @@ def _saturated_f32(value) -> float:
 def decode_telemetry(payload: bytes, tel: Telemetry) -> None:
     """Refill ``tel`` with the fields the mask names; the others keep their value."""
     (mask,) = _MASK.unpack_from(payload)
-    layout = _LAYOUTS.get(mask) or _layout(mask)
-    for name, value in zip(layout[1], layout[0].unpack_from(payload, _MASK.size)):
-        if name == "stop_reason":
-            value = STOP_REASONS[int(value)] if 0 <= value < len(STOP_REASONS) else "?"  # NaN: "?"
-        elif name in _BOOLEAN:
-            value = value != 0.0
-        setattr(tel, name, value)
+    values_of, names, booleans, stop = _LAYOUTS.get(mask) or _layout(mask)
+    values = list(values_of.unpack_from(payload, _MASK.size))
+    for i in booleans:
+        values[i] = values[i] != 0.0
+    if stop is not None:
+        value = values[stop]
+        values[stop] = STOP_REASONS[int(value)] if 0 <= value < len(STOP_REASONS) else "?"  # NaN: "?"
+    deque(map(setattr, repeat(tel), names, values), 0)   # setattr of each, in order, in one C loop
 
 
-_LAYOUTS: dict[int, tuple[struct.Struct, tuple[str, ...]]] = {}
+_LAYOUTS: dict[int, tuple[struct.Struct, tuple[str, ...], tuple[int, ...], int | None]] = {}
 
 
-def _layout(mask: int) -> tuple[struct.Struct, tuple[str, ...]]:
-    """The values' struct and field names of one mask (a board sends the same mask every step)."""
+def _layout(mask: int) -> tuple[struct.Struct, tuple[str, ...], tuple[int, ...], int | None]:
+    """The values' struct, field names, indices of the booleans and of the stop reason of one mask
+    (a board sends the same mask every step)."""
     names = tuple(name for bit, name in enumerate(TELEMETRY_FIELDS) if mask >> bit & 1)
-    _LAYOUTS[mask] = layout = (struct.Struct(f"<{len(names)}f"), names)
+    booleans = tuple(i for i, name in enumerate(names) if name in _BOOLEAN)
+    stop = names.index("stop_reason") if "stop_reason" in names else None
+    _LAYOUTS[mask] = layout = (struct.Struct(f"<{len(names)}f"), names, booleans, stop)
     return layout
 
 
