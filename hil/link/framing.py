@@ -74,8 +74,18 @@ def _stuff_short(data: bytes) -> bytearray:
 
 
 def cobs_decode(data: bytes) -> bytes:
+    out = _zero_codes(data)
+    if out is None:
+        return _unstuff(data)
+    del out[:1]
+    return bytes(out)
+
+
+def _zero_codes(data: bytes) -> bytearray | None:
+    """``data`` with each code replaced by the zero it stands for (the first one too, a leading zero
+    that is not data), or ``None`` where a code is 0 or 255 (``_unstuff`` decodes those)."""
     n = len(data)
-    out = bytearray(data)   # each code is the zero it stands for, and the first goes
+    out = bytearray(data)
     i = 0
     if b"\x01\x01\x01" in data:   # zeros in a row: a run of 1 codes is zeroed at once
         match = _ONE_RUNS.match
@@ -87,20 +97,19 @@ def cobs_decode(data: bytes) -> bytes:
                 i = end
                 continue
             if code == 0 or code == 255:
-                return _unstuff(data)
+                return None
             out[i] = 0
             i += code
     else:
         while i < n:
             code = data[i]
             if code == 0 or code == 255:
-                return _unstuff(data)
+                return None
             out[i] = 0
             i += code
     if i > n:
         raise FrameError("bad COBS code")
-    del out[:1]
-    return bytes(out)
+    return out
 
 
 def _unstuff(data: bytes) -> bytes:
@@ -135,6 +144,12 @@ def encode_packet(msg_type: int, seq: int, payload: bytes = b"") -> bytes:
 
 def decode_packet(encoded: bytes) -> tuple[int, int, bytes]:
     """``(type, seq, payload)`` of one packet without its delimiter."""
+    out = _zero_codes(encoded)
+    if out is not None and HEADER_SIZE + CRC_SIZE < len(out) <= HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE + 1:
+        # the hot path: the body is out[1:], checked and read in place
+        if crc_hqx(out[1:-CRC_SIZE], 0xFFFF) != out[-2] | out[-1] << 8:
+            raise FrameError("CRC mismatch")
+        return out[1], out[2] | out[3] << 8, bytes(out[1 + HEADER_SIZE:-CRC_SIZE])
     body = cobs_decode(encoded)
     if not HEADER_SIZE + CRC_SIZE <= len(body) <= HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE:
         raise FrameError(f"packet of {len(body)} B is too short or too long")
