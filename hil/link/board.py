@@ -194,7 +194,10 @@ class BoardServer:
 
     # ------------------------------------------------------------------ faults
     def _send(self, reply: bytes, fault: Fault | None) -> None:
-        kind = fault.kind if fault else None
+        if fault is None:  # the hot path
+            self.transport.write(reply)
+            return
+        kind = fault.kind
         if kind == "drop":
             return
         if kind == "crc":  # flip a bit of the last packet's CRC (the byte before its delimiter)
