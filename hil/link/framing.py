@@ -43,33 +43,31 @@ def cobs_encode(data: bytes) -> bytes:
 _ZERO_TO_ONE = bytes((1,)) + bytes(range(1, 256))
 _ZEROS_AT = re.compile(b"\x00*").match
 _ONE_RUNS = re.compile(b"\x01+")
+_MANY_ONES = b"\x01" * 8
 
 
 def _stuff_short(data: bytes) -> bytearray:
-    """``cobs_encode`` of fewer than 254 bytes, as a bytearray. Every zero becomes a code of 1 (a zero
-    follows at once) and the code before each block of other bytes is set to its length + 1: where
-    zeros come in runs (a frame of zero readings, zero floats) a run is skipped at once, else a split
-    visits each block."""
+    """``cobs_encode`` of fewer than 254 bytes, as a bytearray. Where zeros are many (a frame of zero
+    readings, zero floats: a Python step per zero would cost 4-8 µs), every zero becomes a code of 1
+    (a zero follows at once) and only the code before each block of other bytes is set, a run of
+    zeros skipped by one regex match; where they are few, a split visits each block."""
+    if data.count(0) < 24:
+        out = bytearray()
+        for block in data.split(b"\x00"):
+            out.append(len(block) + 1)
+            out += block
+        return out
     out = bytearray(b"\x01")
     out += data.translate(_ZERO_TO_ONE)
-    if b"\x00\x00\x00" in data:
-        find, n = data.find, len(data)
-        i = _ZEROS_AT(data, 0).end()   # out[i] is the code before the block at data[i]
-        while i < n:
-            end = find(0, i)
-            if end < 0:
-                out[i] = n - i + 1
-                break
-            out[i] = end - i + 1
-            i = _ZEROS_AT(data, end).end()
-        return out
-    i = 0
-    for block in data.split(b"\x00"):
-        if block:
-            out[i] = len(block) + 1
-            i += len(block) + 1
-        else:
-            i += 1
+    find, n = data.find, len(data)
+    i = _ZEROS_AT(data, 0).end()   # out[i] is the code before the block at data[i]
+    while i < n:
+        end = find(0, i)
+        if end < 0:
+            out[i] = n - i + 1
+            break
+        out[i] = end - i + 1
+        i = _ZEROS_AT(data, end).end()
     return out
 
 
@@ -87,7 +85,7 @@ def _zero_codes(data: bytes) -> bytearray | None:
     n = len(data)
     out = bytearray(data)
     i = 0
-    if b"\x01\x01\x01" in data:   # zeros in a row: a run of 1 codes is zeroed at once
+    if _MANY_ONES in data:   # many zeros in a row: a run of 1 codes is zeroed at once
         match = _ONE_RUNS.match
         while i < n:
             code = data[i]
