@@ -1,6 +1,6 @@
 """Round trips per second over a real pty pair, beside the raw pty rate, and the protocol's bytes per cycle.
 
-    python benchmarks/bench_link.py [ROUNDS]
+    python benchmarks/bench_link.py [ROUNDS] [--parts]
 
 All in one run, on the same machine state:
 - ``raw pty``: 55 bytes out, 12 bytes back through a socat pty pair to an echo process
@@ -10,6 +10,11 @@ All in one run, on the same machine state:
 - ``lockstep, C board``: the same with board/host/simple_board (lfproto in C);
 - ``CAN virtual`` (board in a thread) and ``CAN udp_multicast`` (board in a process);
 - ``default scenario``: control steps per second over the pty vs in-process ``ref``.
+
+Each pty row also gives its rate as a share of the raw pty's, and the CPU time per round trip of
+the rig (this thread), the board process and socat (Linux: ``/proc/PID/schedstat``), so the
+cost of each end shows on a loaded machine too. ``--parts`` first prints the CPU time of each
+part of a lockstep round trip in one process (no pty: encode, deframe, unpack, firmware step, …).
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import sys
 import tempfile
 import threading
 import time
+import timeit
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,27 +59,50 @@ while True:
 """
 
 
-def raw_pty(rounds: int) -> float:
-    with pty_pair() as (rig, board, _), process([sys.executable, "-c", ECHO, board]):
+def cpu_ns(pid: int) -> int:
+    """The CPU time a process has had (ns), 0 where /proc does not tell."""
+    try:
+        with open(f"/proc/{pid}/schedstat") as f:
+            return int(f.read().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
+class CpuMeter:
+    """CPU µs per round trip of the rig (this thread), the board process and socat."""
+
+    def __init__(self, board_pid: int, socat_pid: int) -> None:
+        self.pids = (board_pid, socat_pid)
+        self.start = (time.thread_time_ns(), *map(cpu_ns, self.pids))
+
+    def per_round(self, rounds: int) -> tuple[float, float, float]:
+        now = (time.thread_time_ns(), *map(cpu_ns, self.pids))
+        return tuple((b - a) / rounds / 1e3 for a, b in zip(self.start, now))
+
+
+def raw_pty(rounds: int) -> tuple[float, tuple]:
+    with pty_pair() as (rig, board, socat), process([sys.executable, "-c", ECHO, board]) as echo:
         time.sleep(0.3)
         port = SerialTransport(rig)
         out = b"y" * 55
-        t0 = time.perf_counter()
+        meter, t0 = CpuMeter(echo.pid, socat.pid), time.perf_counter()
         for _ in range(rounds):
             port.write(out)
             got = 0
             while got < 12:
                 got += len(port.read(1.0))
-        rate = rounds / (time.perf_counter() - t0)
+        rate, cpu = rounds / (time.perf_counter() - t0), meter.per_round(rounds)
         port.close()
-    return rate
+    return rate, cpu
 
 
-def lockstep(link: BoardLink, rounds: int, telemetry: bool) -> float:
+def lockstep(link: BoardLink, rounds: int, telemetry: bool, meter=None) -> float:
     link.hello()
     link.configure(m.config_values(FirmwareConfig()) | {m.LINK_PREFIX + "telemetry": float(telemetry)})
     link.set_mode("idle")
     frame = SensorFrame(10)
+    if meter:
+        meter.__init__(*meter.pids)
     t0 = time.perf_counter()
     for k in range(rounds):
         frame.t_us = k * 1000
@@ -81,13 +110,80 @@ def lockstep(link: BoardLink, rounds: int, telemetry: bool) -> float:
     return rounds / (time.perf_counter() - t0)
 
 
-def over_pty(board_args, rounds: int, telemetry: bool, ready: str) -> float:
-    with pty_pair() as (rig, board, _), process([*board_args, board], ready=ready):
-        link = BoardLink(SerialTransport(rig))
+def over_pty(board_args, rounds: int, telemetry: bool, ready: str) -> tuple[float, tuple]:
+    with pty_pair() as (rig, board, socat), process([*board_args, board], ready=ready) as proc:
+        link, meter = BoardLink(SerialTransport(rig)), CpuMeter(proc.pid, socat.pid)
         try:
-            return lockstep(link, rounds, telemetry)
+            rate = lockstep(link, rounds, telemetry, meter)
+            return rate, meter.per_round(rounds)
         finally:
             link.close()
+
+
+class _Pipe:
+    """A transport into a list, for the in-process parts."""
+
+    name = "pipe"
+
+    def __init__(self) -> None:
+        self.chunks: list[bytes] = []
+        self.peer: _Pipe = self
+
+    def write(self, data: bytes) -> None:
+        self.peer.chunks.append(bytes(data))
+
+    def read(self, timeout_s: float) -> bytes:
+        data = b"".join(self.chunks)
+        self.chunks.clear()
+        return data
+
+    def close(self) -> None:
+        pass
+
+
+def parts(n: int = 20000) -> None:
+    """CPU µs of each part of a lockstep round trip (warm, one process, best of 7)."""
+    from firmware_ref.firmware import ReferenceFirmware
+    from firmware_ref.interface import Telemetry
+    from hil.link.framing import Deframer, encode_packet
+
+    def cost(fn) -> float:
+        return min(timeit.repeat(fn, number=n, repeat=7, timer=time.process_time)) / n * 1e6
+
+    frame, pack, unpack = SensorFrame(10), m.sensor_packer(10), m.sensor_unpacker(10)
+    frame.t_us = 1_234_000
+    payload, fw, deframer, tel = pack(frame), ReferenceFirmware(), Deframer(), Telemetry()
+    fw.set_mode("idle")
+    cmd = fw.step(frame)
+    sensor, tel_payload = encode_packet(m.SENSOR, 7, payload), m.encode_telemetry(fw.telemetry)
+    actuator = encode_packet(m.ACTUATOR, 7, m.encode_actuator(cmd))
+    rows = [("rig: pack SENSOR payload", lambda: pack(frame)),
+            ("rig: encode SENSOR packet", lambda: encode_packet(m.SENSOR, 7, payload)),
+            ("board: deframe SENSOR", lambda: deframer.feed(sensor)),
+            ("board: unpack SENSOR", lambda: unpack(payload, frame)),
+            ("board: firmware step (idle)", lambda: fw.step(frame)),
+            ("board: encode ACTUATOR packet", lambda: encode_packet(m.ACTUATOR, 7, m.encode_actuator(cmd))),
+            ("board: encode TELEMETRY packet", lambda: encode_packet(m.TELEMETRY, 7, m.encode_telemetry(fw.telemetry))),
+            ("rig: deframe ACTUATOR", lambda: deframer.feed(actuator)),
+            ("rig: decode TELEMETRY payload", lambda: m.decode_telemetry(tel_payload, tel))]
+    print(f"{'part (in one process, CPU)':48s} {'µs':>9s}")
+    for name, fn in rows:
+        print(f"{name:48s} {cost(fn):9.2f}")
+    for telemetry in (False, True):
+        rig_end, board_end = _Pipe(), _Pipe()
+        rig_end.peer, board_end.peer = board_end, rig_end
+        server, link = BoardServer(board_end), BoardLink(rig_end)
+        rig_read = rig_end.read
+
+        def read(timeout_s: float, server=server, board_end=board_end, rig_read=rig_read) -> bytes:
+            for packet in server._deframer.feed(board_end.read(0.0)):
+                server._handle(*packet)
+            return rig_read(timeout_s)
+        rig_end.read = read
+        lockstep(link, 10, telemetry)
+        name = f"whole round trip, both ends, telemetry {'on' if telemetry else 'off'}"
+        print(f"{name:48s} {cost(lambda link=link: link.step(frame)):9.2f}")
+    print()
 
 
 def can_virtual(rounds: int) -> float:
@@ -123,7 +219,10 @@ def scenario_steps_per_s(target: str) -> float:
 
 
 def main() -> None:
-    rounds = int(sys.argv[1]) if len(sys.argv) > 1 else 5000
+    args = [a for a in sys.argv[1:] if a != "--parts"]
+    rounds = int(args[0]) if args else 5000
+    if "--parts" in sys.argv[1:]:
+        parts()
     with tempfile.TemporaryDirectory() as build:
         subprocess.run(["make", "-s", "-C", str(ROOT / "board/host"), f"BUILD={build}"], check=True)
         c_board = [str(Path(build) / "simple_board")]
@@ -135,9 +234,14 @@ def main() -> None:
             ("lockstep, CAN virtual (board in a thread)", can_virtual(rounds)),
             ("lockstep, CAN udp_multicast (board process)", can_udp(min(rounds, 2000))),
         ]
-    print(f"{'link':48s} {'round trips/s':>14s} {'µs each':>9s}")
-    for name, rate in rows:
-        print(f"{name:48s} {rate:14,.0f} {1e6 / rate:9.1f}")
+    raw = rows[0][1][0]
+    print(f"load average {os.getloadavg()[0]:.1f}; CPU µs per round trip of the rig, the board (or echo), socat")
+    print(f"{'link':48s} {'round trips/s':>14s} {'µs each':>9s} {'of raw':>7s} {'CPU rig/board/socat':>22s}")
+    for name, result in rows:
+        rate, cpu = result if isinstance(result, tuple) else (result, None)
+        share = f"{rate / raw:7.0%}" if cpu else ""
+        cpus = " / ".join(f"{c:.1f}" for c in cpu) if cpu else ""
+        print(f"{name:48s} {rate:14,.0f} {1e6 / rate:9.1f} {share:>7s} {cpus:>22s}")
     cycle, tel = budget.cycle_bytes(10, False), budget.cycle_bytes(10, True)
     print(f"\nbytes per cycle: {cycle.down} down (SENSOR), {cycle.up} up (ACTUATOR), {tel.up} up with TELEMETRY")
     for baud in (115200, 921600, 2_000_000):
