@@ -1,6 +1,6 @@
 """Round trips per second over a real pty pair, beside the raw pty rate, and the protocol's bytes per cycle.
 
-    python benchmarks/bench_link.py [ROUNDS] [--parts]
+    python benchmarks/bench_link.py [ROUNDS] [--passes N] [--parts]
 
 All in one run, on the same machine state:
 - ``raw pty``: 55 bytes out, 12 bytes back through a socat pty pair to an echo process
@@ -11,7 +11,10 @@ All in one run, on the same machine state:
 - ``CAN virtual`` (board in a thread) and ``CAN udp_multicast`` (board in a process);
 - ``default scenario``: control steps per second over the pty vs in-process ``ref``.
 
-Each pty row also gives its rate as a share of the raw pty's, and the CPU time per round trip of
+The four pty measurements run back to back ``--passes`` times (default 3), each pass printed with
+its shares of that pass's raw rate, since other jobs on the machine move the rates by 2× within
+a minute; the table gives the median pass. Each pty row also gives its rate as a share of the raw
+pty's, and the CPU time per round trip of
 the rig (this thread), the board process and socat (Linux: ``/proc/PID/schedstat``), so the
 cost of each end shows on a loaded machine too. ``--parts`` first prints the CPU time of each
 part of a lockstep round trip in one process (no pty: encode, deframe, unpack, firmware step, …).
@@ -220,22 +223,39 @@ def scenario_steps_per_s(target: str) -> float:
 
 def main() -> None:
     args = [a for a in sys.argv[1:] if a != "--parts"]
+    passes = 3
+    if "--passes" in args:
+        i = args.index("--passes")
+        passes = int(args[i + 1])
+        del args[i:i + 2]
     rounds = int(args[0]) if args else 5000
     if "--parts" in sys.argv[1:]:
         parts()
     with tempfile.TemporaryDirectory() as build:
         subprocess.run(["make", "-s", "-C", str(ROOT / "board/host"), f"BUILD={build}"], check=True)
         c_board = [str(Path(build) / "simple_board")]
+        runs = []
+        for k in range(passes):
+            runs.append([raw_pty(rounds),
+                         over_pty([*HIL, "emulate", "--port"], rounds, False, "hil emulate:"),
+                         over_pty([*HIL, "emulate", "--port"], rounds, True, "hil emulate:"),
+                         over_pty(c_board, rounds, True, "simple_board:")])
+            (raw, _), (off, _), (on, _), (c, _) = runs[-1]
+            print(f"pass {k + 1} (load {os.getloadavg()[0]:.1f}): raw pty {raw:,.0f}/s; emulator {off:,.0f}/s "
+                  f"({off / raw:.0%}) telemetry off, {on:,.0f}/s ({on / raw:.0%}) on; C board {c:,.0f}/s "
+                  f"({c / raw:.0%})", flush=True)
+        median = sorted(runs, key=lambda run: run[1][0] / run[0][0])[len(runs) // 2]
         rows = [
-            ("raw pty (55 B out, 12 B back)", raw_pty(rounds)),
-            ("lockstep, emulator, telemetry off", over_pty([*HIL, "emulate", "--port"], rounds, False, "hil emulate:")),
-            ("lockstep, emulator, telemetry on", over_pty([*HIL, "emulate", "--port"], rounds, True, "hil emulate:")),
-            ("lockstep, C board (lfproto)", over_pty(c_board, rounds, True, "simple_board:")),
+            ("raw pty (55 B out, 12 B back)", median[0]),
+            ("lockstep, emulator, telemetry off", median[1]),
+            ("lockstep, emulator, telemetry on", median[2]),
+            ("lockstep, C board (lfproto)", median[3]),
             ("lockstep, CAN virtual (board in a thread)", can_virtual(rounds)),
             ("lockstep, CAN udp_multicast (board process)", can_udp(min(rounds, 2000))),
         ]
     raw = rows[0][1][0]
-    print(f"load average {os.getloadavg()[0]:.1f}; CPU µs per round trip of the rig, the board (or echo), socat")
+    print(f"\nthe median pass (by the emulator's share); load average {os.getloadavg()[0]:.1f}; "
+          "CPU µs per round trip of the rig, the board (or echo), socat")
     print(f"{'link':48s} {'round trips/s':>14s} {'µs each':>9s} {'of raw':>7s} {'CPU rig/board/socat':>22s}")
     for name, result in rows:
         rate, cpu = result if isinstance(result, tuple) else (result, None)
