@@ -20,7 +20,7 @@ CAN_FD_SIZES = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
 URL_POLL_S = 0.002   # a URL port without a descriptor is read in waits this long (a byte ends each at once)
 READ_SIZE = 4096
 WRITE_TIMEOUT_S = 2.0
-_POLL_IN = select.POLLIN | select.POLLERR | select.POLLHUP | select.POLLNVAL
+_POLL_IN = (select.POLLIN | select.POLLERR | select.POLLHUP | select.POLLNVAL) if hasattr(select, "poll") else 0
 _AGAIN = (errno.EAGAIN, errno.EWOULDBLOCK, errno.EINPROGRESS, errno.EALREADY)
 
 
@@ -82,9 +82,12 @@ class SerialTransport:
         except (OSError, ValueError, AttributeError):  # URL handlers (loop://, rfc2217://) have no descriptor
             self._fd = None
             self._ser.timeout = URL_POLL_S
-        # a port with a descriptor (pyserial opens it non-blocking) is read and written with os.read/os.write
-        # and one poll only when nothing is there: pyserial's read and write cost 2–3 syscalls each
+        # a port with a descriptor (pyserial opens it non-blocking) is read with one poll and one os.read,
+        # written with one os.write: pyserial's read and write cost 2–3 syscalls each
         self._poll = None
+        if self._fd is not None and not hasattr(select, "poll"):  # no poll(2) here: pyserial's read and write
+            self._fd = None
+            self._ser.timeout = URL_POLL_S
         if self._fd is not None:
             self._poll = select.poll()
             self._poll.register(self._fd, _POLL_IN)
