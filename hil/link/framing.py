@@ -60,14 +60,14 @@ def _stuff_short(data: bytes) -> bytearray:
     out = bytearray(b"\x01")
     out += data.translate(_ZERO_TO_ONE)
     find, n = data.find, len(data)
-    i = _ZEROS_AT(data, 0).end()   # out[i] is the code before the block at data[i]
+    i = _ZEROS_AT(data, 0).end()  # type: ignore[union-attr]  # x00* always matches; out[i]: code of data[i:]
     while i < n:
         end = find(0, i)
         if end < 0:
             out[i] = n - i + 1
             break
         out[i] = end - i + 1
-        i = _ZEROS_AT(data, end).end()
+        i = _ZEROS_AT(data, end).end()  # type: ignore[union-attr]  # always matches
     return out
 
 
@@ -90,7 +90,7 @@ def _zero_codes(data: bytes) -> bytearray | None:
         while i < n:
             code = data[i]
             if code == 1:
-                end = match(data, i).end()
+                end = match(data, i).end()  # type: ignore[union-attr]  # data[i] is 1
                 out[i:end] = bytes(end - i)
                 i = end
                 continue

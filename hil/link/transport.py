@@ -84,7 +84,7 @@ class SerialTransport:
             self._ser.timeout = URL_POLL_S
         # a port with a descriptor (pyserial opens it non-blocking) is read with one poll and one os.read,
         # written with one os.write: pyserial's read and write cost 2–3 syscalls each
-        self._poll = None
+        self._poll: select.poll | None = None
         if self._fd is not None and not hasattr(select, "poll"):  # no poll(2) here: pyserial's read and write
             self._fd = None
             self._ser.timeout = URL_POLL_S
@@ -140,10 +140,10 @@ class SerialTransport:
                 pass
 
     def read(self, timeout_s: float) -> bytes:
-        fd = self._fd
-        if fd is not None:
+        fd, poll = self._fd, self._poll
+        if fd is not None and poll is not None:
             try:
-                if self._poll.poll(timeout_s * 1e3 if timeout_s > 0 else 0):
+                if poll.poll(timeout_s * 1e3 if timeout_s > 0 else 0):
                     data = os.read(fd, READ_SIZE)
                     if data:
                         return data
