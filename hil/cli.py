@@ -1,7 +1,8 @@
 """The ``hil`` command line: every module in ``hil.commands`` is one subcommand.
 
 Each command module defines ``register(subparsers)`` (adds its parser and sets
-``func``). Exit codes: 0 success / all specs pass, 1 a spec failed, 2 bad input, 130 interrupted
+``func``); only the module of the command being run is imported (``hil.commands.SUMMARIES``
+lists the others for ``--help``). Exit codes: 0 success / all specs pass, 1 a spec failed, 2 bad input, 130 interrupted
 (Ctrl-C or SIGTERM: results so far are written, marked incomplete).
 """
 
@@ -10,16 +11,14 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
-import pkgutil
 import signal
 import sys
 from typing import NoReturn
 
-from hil import commands
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 from hil.safe_read import visible
 
-COMMANDS = tuple(sorted(module.name for module in pkgutil.iter_modules(commands.__path__)))
 LOGGERS = ("hil", "device_models", "firmware_ref")  # the library's named loggers (logging.getLogger(__name__))
 
 
@@ -66,12 +65,22 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser for ``argv``: the command it names is registered in full, the others by name and summary."""
     parser = _Parser(prog="hil", description="Hardware-in-the-loop test rig for line-follower robots.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in COMMANDS:
-        importlib.import_module(f"hil.commands.{name}").register(sub)
+    chosen = _command_of(sys.argv[1:] if argv is None else argv)
+    for name, summary in sorted(SUMMARIES.items()):
+        if name == chosen:
+            importlib.import_module(f"hil.commands.{name}").register(sub)
+        else:
+            sub.add_parser(name, help=summary)
     return parser
+
+
+def _command_of(argv: list[str]) -> str | None:
+    """The command ``argv`` names: its first argument, unless that is an option (``hil --help``)."""
+    return argv[0] if argv and argv[0] in SUMMARIES else None
 
 
 def _terminate(signum, frame) -> None:
@@ -90,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     try:  # Ctrl-C while the command modules import (the first second) is an interruption too
         configure_logging(None)
-        parser = build_parser()
+        parser = build_parser(argv)
         args = parser.parse_args(argv)
         configure_logging(args.command)
         if not getattr(args, "func", None):

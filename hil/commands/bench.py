@@ -18,6 +18,7 @@ from rich.console import Console
 from device_models.frames import SensorFrame
 from firmware_ref.config import FirmwareConfig
 from hil.api import run_plan
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 from hil.link import budget
 from hil.link import messages as m
@@ -30,7 +31,7 @@ from hil.targets.link import LinkTarget
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("bench",
-                                   help="handshake, latency and scenarios against a board on a serial port or CAN bus",
+                                   help=SUMMARIES["bench"],
                                    description=__doc__.splitlines()[0])
     parser.add_argument("scenarios", nargs="*", type=Path, metavar="SCENARIO", help="scenarios to run after the checks")
     where = parser.add_mutually_exclusive_group(required=True)

@@ -10,6 +10,7 @@ from rich.markup import escape
 
 from hil import limits, numbers, terminal
 from hil.budget import METRICS, SOURCES, contribution_growth, variant, variants
+from hil.commands import SUMMARIES
 from hil.commands.sweep import where_text
 from hil.errors import HilError
 from hil.output_paths import check_folder, check_output
@@ -22,7 +23,7 @@ LABELS = {"mapping_error_mean_mm": "mapping error [mm]", "shape_error_mean_mm": 
 
 
 def register(sub) -> None:
-    p = sub.add_parser("budget", help="mapping-error budget: the scenario with each error source off and alone",
+    p = sub.add_parser("budget", help=SUMMARIES["budget"],
                        description="Run a scenario's mapping lap with every error source on (all), every source "
                                    "off (none), and each source off in turn and alone, at every offset × seed; "
                                    "print mapping and shape error per offset. Exit 0 done, 2 bad input.")

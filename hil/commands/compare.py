@@ -11,6 +11,7 @@ from rich.markup import escape
 
 from hil import compare as cmp
 from hil import numbers, terminal
+from hil.commands import SUMMARIES
 from hil.compare import ALPHA, Comparison, GroupComparison, compare_runs, load_tolerances, to_markdown
 from hil.errors import HilError
 from hil.output_paths import check_output
@@ -21,7 +22,7 @@ MARKS = {"REGRESSED": "[red]REGRESSED[/]", "improved": "[green]improved[/]", "~"
 
 
 def register(sub) -> None:
-    p = sub.add_parser("compare", help="compare two result files or store folders; exit 1 on a regression",
+    p = sub.add_parser("compare", help=SUMMARIES["compare"],
                        description="Compare the runs of CANDIDATE with those of BASELINE per scenario and offset, "
                                    f"seeds as samples: a quantity regresses when it is significantly worse (p < "
                                    f"alpha) and its mean difference exceeds its tolerance; with fewer than "

@@ -20,6 +20,7 @@ from rich.markup import escape
 
 from hil import numbers, terminal
 from hil.api import run_plan
+from hil.commands import SUMMARIES
 from hil.commands.run import print_verdicts
 from hil.commands.sweep import where_text
 from hil.errors import HilError
@@ -33,7 +34,7 @@ SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def register(sub) -> None:
-    p = sub.add_parser("demo", help="run the default scenario and the thesis experiments",
+    p = sub.add_parser("demo", help=SUMMARIES["demo"],
                        description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder (default out/demo)")
     p.add_argument("--workers", type=int, default=None, help="processes for the sweeps (default: all cores)")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 from hil.link.board import FAULT_KINDS, BoardServer, Fault
 from hil.link.transport import CanTransport, SerialTransport, Transport
@@ -19,7 +20,7 @@ from hil.targets.link import LinkTarget
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("emulate", help="serve the reference firmware on a serial port or CAN bus",
+    parser = subparsers.add_parser("emulate", help=SUMMARIES["emulate"],
                                    description=__doc__.splitlines()[0])
     where = parser.add_mutually_exclusive_group(required=True)
     where.add_argument("--port", help="serial port or pty (the board's end)")

@@ -10,6 +10,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 
 BOARD_DIR = Path(__file__).resolve().parents[2] / "board"
@@ -21,7 +22,7 @@ OUTPUTS = {"host": ("host/liblf_controller.so", "host/lf_board"), "qemu": ("qemu
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("firmware", help="build the C board firmware (host and QEMU STM32)",
+    parser = subparsers.add_parser("firmware", help=SUMMARIES["firmware"],
                                    description="Build the C board firmware.")
     actions = parser.add_subparsers(dest="firmware_command", metavar="ACTION", parser_class=type(parser))
     build_parser = actions.add_parser("build", help="build the host library/program and the QEMU ELF",

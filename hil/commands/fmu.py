@@ -19,6 +19,7 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 from hil.output_paths import FMU_HEAD, check_output
 
@@ -32,7 +33,7 @@ _CAUSALITY = {"parameter": "p", "input": "i", "output": "o", "local": "l"}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("fmu", help="plant FMUs", description="Plant FMUs (docs/fmu.md).")
+    parser = subparsers.add_parser("fmu", help=SUMMARIES["fmu"], description="Plant FMUs (docs/fmu.md).")
     actions = parser.add_subparsers(dest="fmu_command", metavar="ACTION", parser_class=type(parser))
     build = actions.add_parser("build", help="build the reference plant FMU", description=__doc__)
     build.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="PATH",

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from hil.commands import SUMMARIES
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("ports", help="list serial ports", description=__doc__.splitlines()[0])
+    parser = subparsers.add_parser("ports", help=SUMMARIES["ports"], description=__doc__.splitlines()[0])
     parser.set_defaults(func=run)
 
 

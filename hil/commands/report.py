@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 from hil.report import write_report
 from hil.store import load_runs
@@ -12,7 +13,7 @@ DEFAULT_OUT = Path("out/report")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("report", help="write a markdown report with plots of results",
+    p = sub.add_parser("report", help=SUMMARIES["report"],
                        description="Write OUT/report.md and its PNG plots (the thesis's chapter-5 figures) from "
                                    "result files or results-store folders. Exit 0 written, 2 bad input.")
     p.add_argument("results", type=Path, nargs="+", help="results file(s) or store folder(s)")

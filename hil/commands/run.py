@@ -10,6 +10,7 @@ from rich.markup import escape
 
 from hil import feasibility, numbers, terminal
 from hil.api import RunInterrupted, RunReport, record_run, run_plan, with_track
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 from hil.output_paths import RESULTS_HEAD, RRD_HEAD, check_output, default_output
 from hil.pass_rate import judge_seeds
@@ -24,7 +25,7 @@ VERDICT_STYLE = {"PASS": "[green]PASS[/]", "FAIL": "[red]FAIL[/]", "n/a": "[dim]
 
 
 def register(sub) -> None:
-    p = sub.add_parser("run", help="run a scenario against a target and judge its specs",
+    p = sub.add_parser("run", help=SUMMARIES["run"],
                        description="Run a scenario (one run per offset × seed) and print the verdicts. "
                                    "Exit 0 all specs pass, 1 a spec failed, 2 bad input.")
     p.add_argument("scenario", type=Path, help="scenario YAML file")

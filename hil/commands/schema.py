@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 from hil.scenario import Scenario
 from hil.spec_registry import docs_table
@@ -17,7 +18,7 @@ TITLE = "lf-hil scenario file"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("schema", help="write the JSON Schema of scenario files",
+    parser = subparsers.add_parser("schema", help=SUMMARIES["schema"],
                                    description=__doc__.splitlines()[0])
     parser.add_argument("--out", metavar="PATH", help="file to write (default: stdout)")
     parser.add_argument("--spec-table", action="store_true",

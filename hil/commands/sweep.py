@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from hil import numbers, terminal
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 from hil.experiments import by_offset, over_how_many
 from hil.limits import MAX_SEEDS
@@ -30,7 +31,7 @@ SUMMARY_HEADERS = ("l [mm]", *(label for _, label in SUMMARY_METRICS), "passed")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="run a scenario over offsets × seeds, locally or on a Dask cluster",
+    p = sub.add_parser("sweep", help=SUMMARIES["sweep"],
                        description="Run a scenario at every offset × seed into the results store, on a local "
                                    "process pool or on a Dask cluster. Exit 0 all specs pass, 1 a spec failed, "
                                    "2 bad input.")

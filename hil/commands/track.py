@@ -12,6 +12,7 @@ import numpy as np
 
 from device_models.track import Track
 from hil import safe_read
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 from hil.feasibility import course_figures
 from hil.output_paths import RRD_HEAD, check_output
@@ -27,7 +28,7 @@ CURVATURE_SPAN = 1.0  # 1/m: the colour scale spans at least ±this, so a track 
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("track", help="inspect track geometry", description="Inspect track geometry.")
+    parser = subparsers.add_parser("track", help=SUMMARIES["track"], description="Inspect track geometry.")
     actions = parser.add_subparsers(dest="track_command", metavar="ACTION", parser_class=type(parser))
     show = actions.add_parser("show", help="draw a track to a PNG (and a Rerun .rrd)", description=__doc__)
     show.add_argument("file", type=Path, metavar="FILE", help="a scenario YAML file or a point file (CSV/TSV)")

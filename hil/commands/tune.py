@@ -8,6 +8,7 @@ from pathlib import Path
 from rich.markup import escape
 
 from hil import numbers, terminal
+from hil.commands import SUMMARIES
 from hil.commands.sweep import where_text
 from hil.errors import HilError
 from hil.output_paths import RESULTS_HEAD, check_output
@@ -21,7 +22,7 @@ GAINS_HEAD = b"# Written by hil tune"
 
 
 def register(sub) -> None:
-    p = sub.add_parser("tune", help="tune the fast-lap settings per offset (Optuna), write a gains table",
+    p = sub.add_parser("tune", help=SUMMARIES["tune"],
                        description="Search the reference firmware's fast-lap settings per offset with Optuna "
                                    "(TPE, median pruning): the shortest mean lap time with every spec passing on "
                                    "every seed. Writes firmware.gains_by_offset as a scenario file that extends "

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from hil import feasibility
+from hil.commands import SUMMARIES
 from hil.errors import HilError
 from hil.safe_read import visible
 from hil.scenario_loader import LoadedScenario, ScenarioError, check_file
@@ -15,7 +16,7 @@ SUFFIXES = (".yaml", ".yml")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("validate", help="check scenario files (exit 2 on any problem)",
+    parser = subparsers.add_parser("validate", help=SUMMARIES["validate"],
                                    description=__doc__.splitlines()[0])
     parser.add_argument("paths", nargs="+", metavar="FILE", help="scenario files, or folders to search for *.yaml")
     parser.set_defaults(func=run)
