@@ -10,25 +10,16 @@ bound. ``scipy.spatial`` is imported only when a tree is first needed, not with 
 from __future__ import annotations
 
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from device_models.track_geometry import wrap
-
-if TYPE_CHECKING:
-    from scipy.spatial import cKDTree
 
 COLLINEAR_TOL_M = 1e-6  # vertices this close to a straight piece are merged for the queries
 SAMPLE_SPACING_M = 0.005  # dense resampling for Track.project
 MAX_PIECE_M = 0.05  # longer straight pieces are cut, so that a crossing spoils few of them
 CHUNK_M = 0.04  # pieces cut into chunks of at most this for the index precomputation
-
-
-def _kd_tree(points: np.ndarray) -> cKDTree:
-    from scipy.spatial import cKDTree  # lazily: importing the track model should not load scipy.spatial
-
-    return cKDTree(points)
 
 
 class QueryPieces:
@@ -68,7 +59,7 @@ class QueryPieces:
     @cached_property
     def tree(self) -> cKDTree:
         """A k-d tree of the dense resampling (``samples``; each sample's piece in ``sample_piece``)."""
-        return _kd_tree(self.samples)
+        return cKDTree(self.samples)
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(lateral, s) of each of the (M, 2) ``points``: see :meth:`~device_models.track.Track.project`."""
@@ -89,7 +80,7 @@ class QueryPieces:
         Counted, not listed: the count bounds the work of :meth:`pairs` before any pair is made.
         """
         mid = (self.chunk0 + self.chunk1) / 2.0
-        return int(_kd_tree(mid).count_neighbors(_kd_tree(mid), radius))
+        return int(cKDTree(mid).count_neighbors(cKDTree(mid), radius))
 
     def __len__(self) -> int:
         return len(self.length)
@@ -116,7 +107,7 @@ class QueryPieces:
 
     def pairs(self, radius: float) -> tuple[np.ndarray, np.ndarray]:
         """Pieces (j, i), both orders, that are not neighbours and come within about ``radius``."""
-        mid = _kd_tree((self.chunk0 + self.chunk1) / 2.0)
+        mid = cKDTree((self.chunk0 + self.chunk1) / 2.0)
         pieces = np.sort(self.chunk_piece[mid.query_pairs(radius + CHUNK_M, output_type="ndarray")], axis=1)
         n = len(self)
         code = unique_ints(pieces[:, 0] * n + pieces[:, 1])

@@ -300,7 +300,9 @@ def test_sigint_during_start_up_is_an_interruption_not_a_traceback(tmp_path):
         if p.poll() is None:
             p.kill()
             p.wait()
-    assert p.returncode == 130, stderr[-2000:]
+    # 130, or death by SIGINT (what a shell also reports as 130): when the signal lands inside a C
+    # extension's module init (scipy's, numpy's), CPython ends the process by SIGINT after the handler ran
+    assert p.returncode in (130, -signal.SIGINT), stderr[-2000:]
     assert "Traceback" not in stderr and stderr.rstrip().endswith("hil: interrupted")
     assert not out.exists() or json.loads(out.read_text())["complete"] is False
     assert _leftovers(tmp_path) == []
