@@ -102,6 +102,20 @@ def _indexed_job(item: tuple[int, Job]) -> tuple[int, dict]:
     return item[0], run_job(item[1])
 
 
+def add_pool_options(parser) -> None:
+    """``--workers K | --scheduler ADDRESS``, as every batch command (sweep, budget, tune) takes them."""
+    parser.add_argument("--workers", type=int, metavar="K", help="local processes (default: all cores)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786")
+
+
+def check_pool_options(workers: int | None, scheduler: str | None) -> None:
+    """One-line errors for ``--workers`` / ``--scheduler`` before any run (reaching it is :func:`connect`'s)."""
+    if workers is not None and workers < 1:
+        raise HilError(f"--workers: {workers} is not a count ≥ 1")
+    if scheduler is not None and workers is not None:
+        raise HilError("--workers and --scheduler: give one (the cluster decides its own workers)")
+
+
 SCHEDULER_ADDRESS = re.compile(r"((tcp|tls)://)?[^\s:/]+:\d{1,5}")  # a Dask scheduler: [tcp://]HOST:PORT
 
 

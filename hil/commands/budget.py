@@ -16,7 +16,7 @@ from hil.errors import HilError
 from hil.output_paths import check_folder, check_output
 from hil.runner import check_offsets, expand_runs
 from hil.scenario_loader import load_scenario
-from hil.sweep import Job, connect, parse_offsets, run_jobs
+from hil.sweep import Job, add_pool_options, check_pool_options, connect, parse_offsets, run_jobs
 
 JSON_HEAD = b'{\n  "sources"'
 LABELS = {"mapping_error_mean_mm": "mapping error [mm]", "shape_error_mean_mm": "shape error [mm]"}
@@ -30,8 +30,7 @@ def register(sub) -> None:
     p.add_argument("scenario", type=Path, help="scenario YAML file")
     p.add_argument("--offsets", metavar="MM", help="offsets, '50,200' or '50:200:25' (default: the scenario's)")
     p.add_argument("--seeds", type=int, metavar="N", help="seeds 1..N (default: the scenario's)")
-    p.add_argument("--workers", type=int, metavar="K", help="local processes (default: all cores)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786")
+    add_pool_options(p)
     p.add_argument("--json", type=Path, metavar="FILE", help="write the budget (means per offset) as JSON")
     p.add_argument("--out", type=Path, metavar="DIR", help="write a stacked bar plot per offset (PNG)")
     p.set_defaults(func=main)
@@ -43,10 +42,7 @@ def _plan(args) -> tuple[list[str], list[float], list[Job]]:
     check_offsets(loaded, offsets, "--offsets")
     if args.seeds is not None and not 1 <= args.seeds <= limits.MAX_SEEDS:
         raise HilError(f"--seeds: {args.seeds} is not a count ≥ 1 and ≤ {limits.MAX_SEEDS}")
-    if args.workers is not None and args.workers < 1:
-        raise HilError(f"--workers: {args.workers} is not a count ≥ 1")
-    if args.scheduler is not None and args.workers is not None:
-        raise HilError("--workers and --scheduler: give one (the cluster decides its own workers)")
+    check_pool_options(args.workers, args.scheduler)
     seeds = list(range(1, args.seeds + 1)) if args.seeds is not None else loaded.scenario.run.seed_list
     runs = len(variants()) * len(offsets) * len(seeds)
     if runs > limits.MAX_RUNS:

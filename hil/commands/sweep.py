@@ -21,7 +21,7 @@ from hil.results import write_results
 from hil.runner import check_offsets, expand_runs
 from hil.scenario_loader import load_scenario
 from hil.store import check_store
-from hil.sweep import Job, SweepInterrupted, connect, parse_offsets, run_jobs
+from hil.sweep import Job, SweepInterrupted, add_pool_options, check_pool_options, connect, parse_offsets, run_jobs
 from hil.targets import make_target
 
 DEFAULT_STORE = Path("out/store")
@@ -40,8 +40,7 @@ def register(sub) -> None:
     p.add_argument("--seeds", type=int, metavar="N", help="seeds 1..N (default: the scenario's)")
     p.add_argument("--target", default="ref", help="firmware target (default: ref)")
     p.add_argument("--plant", metavar="python|fmu[:PATH]", help="replace the scenario's plant (as hil run --plant)")
-    p.add_argument("--workers", type=int, metavar="K", help="local processes (default: all cores)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786")
+    add_pool_options(p)
     p.add_argument("--store", type=Path, default=DEFAULT_STORE, metavar="DIR",
                    help=f"results store folder (default {DEFAULT_STORE})")
     p.add_argument("--json", type=Path, metavar="FILE", help="also write one results file of every run")
@@ -58,10 +57,7 @@ def _jobs(args) -> list[Job]:
     check_offsets(loaded, offsets or (), "--offsets")
     if args.seeds is not None and not 1 <= args.seeds <= MAX_SEEDS:
         raise HilError(f"--seeds: {args.seeds} is not a count ≥ 1 and ≤ {MAX_SEEDS}")
-    if args.workers is not None and args.workers < 1:
-        raise HilError(f"--workers: {args.workers} is not a count ≥ 1")
-    if args.scheduler is not None and args.workers is not None:
-        raise HilError("--workers and --scheduler: give one (the cluster decides its own workers)")
+    check_pool_options(args.workers, args.scheduler)
     check_store(args.store)
     check_output("--json", args.json, RESULTS_HEAD)
     if args.scheduler is not None:

@@ -15,7 +15,7 @@ from hil.output_paths import RESULTS_HEAD, check_output
 from hil.results import write_results
 from hil.runner import check_offsets
 from hil.scenario_loader import load_scenario
-from hil.sweep import SweepInterrupted, connect, parse_offsets
+from hil.sweep import SweepInterrupted, add_pool_options, check_pool_options, connect, parse_offsets
 from hil.tune import OffsetResult, TrialOutcome, gains_text, optuna_module, tune_offset
 
 GAINS_HEAD = b"# Written by hil tune"
@@ -32,8 +32,7 @@ def register(sub) -> None:
     p.add_argument("--offsets", metavar="MM", help="offsets, '50,125,200' or '50:200:25' (default: the scenario's)")
     p.add_argument("--seeds", type=int, default=3, metavar="K", help="every trial runs seeds 1..K (default 3)")
     p.add_argument("--trials", type=int, default=40, metavar="N", help="trials per offset, resumed ones included")
-    p.add_argument("--workers", type=int, metavar="W", help="local processes (default: all cores)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786")
+    add_pool_options(p)
     p.add_argument("--batch", type=int, metavar="B", help="trials asked at a time (default: the workers, or 8)")
     p.add_argument("--out", type=Path, required=True, metavar="GAINS.yaml", help="the gains table to write")
     p.add_argument("--study", type=Path, metavar="FILE",
@@ -48,12 +47,10 @@ def _check(args) -> None:
         raise HilError(f"--out: '{args.out}' is not a .yaml file (the gains table is a scenario file)")
     check_output("--out", args.out, GAINS_HEAD)
     check_output("--json", args.json, RESULTS_HEAD)
-    for option, value in (("--seeds", args.seeds), ("--trials", args.trials), ("--workers", args.workers),
-                          ("--batch", args.batch)):
+    for option, value in (("--seeds", args.seeds), ("--trials", args.trials), ("--batch", args.batch)):
         if value is not None and value < 1:
             raise HilError(f"{option}: {value} is not a count ≥ 1")
-    if args.scheduler is not None and args.workers is not None:
-        raise HilError("--workers and --scheduler: give one (the cluster decides its own workers)")
+    check_pool_options(args.workers, args.scheduler)
 
 
 def _line(offset: float, outcome: TrialOutcome, best: float | None) -> str:
