@@ -163,19 +163,18 @@ def verdict_value(value: float | None, limit, unit: str, comparator: str = "le")
 
 def verdict_limit(limit, unit: str, comparator: str = "le") -> str:
     """A verdict's limit: ``≤ 150 mm``, ``= 2 laps``, ``in [0.5, 1.5]``."""
-    if limit is None:
-        return ""
-    if comparator == "range":
-        low, high = limit
-        return f"in [{limit_number(low)}, {_with_unit(limit_number(high), high, unit)}]"
-    return f"{COMPARATOR_SIGNS.get(comparator, comparator)} {_with_unit(limit_number(limit), limit, unit)}"
+    return _limit_text(limit, unit, comparator, COMPARATOR_SIGNS)
 
 
 def broken_limit(limit, unit: str, comparator: str = "le") -> str:
     """The limit a failed value broke, as the failure reads: ``> 150 mm``, ``≠ 2 laps``, ``outside [a, b]``."""
+    return _limit_text(limit, unit, comparator, BROKEN_SIGNS)
+
+
+def _limit_text(limit, unit: str, comparator: str, signs: dict[str, str]) -> str:
     if limit is None:
         return ""
     if comparator == "range":
         low, high = limit
-        return f"outside [{limit_number(low)}, {_with_unit(limit_number(high), high, unit)}]"
-    return f"{BROKEN_SIGNS.get(comparator, comparator)} {_with_unit(limit_number(limit), limit, unit)}"
+        return f"{signs['range']} [{limit_number(low)}, {_with_unit(limit_number(high), high, unit)}]"
+    return f"{signs.get(comparator, comparator)} {_with_unit(limit_number(limit), limit, unit)}"

@@ -35,10 +35,10 @@ from pydantic import BaseModel, Field, create_model
 
 from hil.errors import HilError
 from hil.model_base import Strict
+from hil.numbers import COMPARATOR_SIGNS
 
 PLUGIN_GROUP = "lf_hil.specs"
 COUNT_UNITS = ("lap", "event")  # units of counts: "1 lap", "2 events"
-COMPARATOR_SIGNS = {"le": "≤", "ge": "≥", "range": "in", "eq": "="}
 Comparator = Literal["le", "ge", "range", "eq"]
 Limit = str | tuple[str, str] | float | Callable[[Any, Any], "float | tuple[float, float]"]
 

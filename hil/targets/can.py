@@ -10,7 +10,7 @@ from __future__ import annotations
 from hil.errors import HilError
 from hil.link import budget
 from hil.link.transport import CanTransport
-from hil.targets.link import LINK_OPTIONS, LinkTarget, _number, _switch, split_options
+from hil.targets.link import LINK_OPTIONS, LinkTarget, option_number, option_switch, split_options
 
 CAN_REQUEST_ID, CAN_REPLY_ID = 0x610, 0x611
 
@@ -34,8 +34,8 @@ class CanTarget(LinkTarget):
         self.interface, _, self.channel = address.partition(":")
         if not self.interface or not self.channel:
             raise HilError(f"--target can:{spec}: expected can:INTERFACE:CHANNEL, e.g. can:virtual:rig")
-        self.fd = _switch(options, "fd", False, self.spec)
-        self.bitrate = int(_number(options, "bitrate", 0, self.spec, int, high=20_000_000)) or None
+        self.fd = option_switch(options, "fd", False, self.spec)
+        self.bitrate = int(option_number(options, "bitrate", 0, self.spec, int, high=20_000_000)) or None
         self.tx_id = parse_can_id(options.get("tx", hex(CAN_REQUEST_ID)), self.spec)
         self.rx_id = parse_can_id(options.get("rx", hex(CAN_REPLY_ID)), self.spec)
 

@@ -24,7 +24,7 @@ from urllib.parse import parse_qsl
 from hil.errors import HilError
 from hil.link import budget
 from hil.link.transport import SerialTransport
-from hil.targets.link import LINK_OPTIONS, LinkTarget, _number, _switch
+from hil.targets.link import LINK_OPTIONS, LinkTarget, option_number, option_switch
 
 OPTIONS = LINK_OPTIONS + ("coordinator", "reset", "reset_delay_s", "baud")
 DEFAULT_COORDINATOR = "127.0.0.1:20408"
@@ -148,9 +148,9 @@ class LabgridTarget(LinkTarget):
         super().__init__(f"labgrid:{spec}", options)
         self.place_name = place
         self.coordinator = options.get("coordinator") or os.environ.get("LG_COORDINATOR") or DEFAULT_COORDINATOR
-        self.reset = _switch(options, "reset", True, self.spec)
-        self.reset_delay_s = _number(options, "reset_delay_s", 0.5, self.spec, high=60.0)
-        self.baud = int(_number(options, "baud", 0, self.spec, int, high=100_000_000)) or None
+        self.reset = option_switch(options, "reset", True, self.spec)
+        self.reset_delay_s = option_number(options, "reset_delay_s", 0.5, self.spec, high=60.0)
+        self.baud = int(option_number(options, "baud", 0, self.spec, int, high=100_000_000)) or None
         self.place: LabgridPlace | None = None
 
     def open_transport(self) -> SerialTransport:

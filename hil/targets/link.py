@@ -42,7 +42,7 @@ def split_options(spec: str, kind: str, known: tuple[str, ...]) -> tuple[str, di
     return address, options
 
 
-def _number(options: dict, key: str, default: float, spec: str, kind=float, low: float = 0.0,
+def option_number(options: dict, key: str, default: float, spec: str, kind=float, low: float = 0.0,
             high: float = math.inf, low_included: bool = True) -> float:
     """An option's number, within ``[low, high]`` (or ``(low, high]``)."""
     try:
@@ -55,7 +55,7 @@ def _number(options: dict, key: str, default: float, spec: str, kind=float, low:
     return value
 
 
-def _switch(options: dict, key: str, default: bool, spec: str) -> bool:
+def option_switch(options: dict, key: str, default: bool, spec: str) -> bool:
     value = options.get(key, "on" if default else "off").lower()
     if value not in ("on", "off", "1", "0", "true", "false"):
         raise HilError(f"--target {spec}: option {key}={value!r} must be on or off")
@@ -71,9 +71,10 @@ class LinkTarget(Target):
         if mode not in ("lockstep", "realtime"):
             raise HilError(f"--target {spec}: option mode={mode!r} must be lockstep or realtime")
         self.realtime = mode == "realtime"
-        self.telemetry_on = _switch(options, "telemetry", True, spec)
-        self._timeout_s = _number(options, "timeout_ms", 100.0, spec, low=0.0, high=60000.0, low_included=False) / 1e3
-        self._retries = int(_number(options, "retries", 3, spec, int, high=100))
+        self.telemetry_on = option_switch(options, "telemetry", True, spec)
+        self._timeout_s = option_number(options, "timeout_ms", 100.0, spec, low=0.0, high=60000.0,
+                                        low_included=False) / 1e3
+        self._retries = int(option_number(options, "retries", 3, spec, int, high=100))
         self.link: BoardLink | None = None
         self._rate_hz = 0.0
 

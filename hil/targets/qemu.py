@@ -36,7 +36,7 @@ from hil.link import messages as m
 from hil.link.framing import Deframer, encode_packet
 from hil.link.transport import PortLost, SerialTransport, Transport
 from hil.targets.child import ChildTransport, start_child, stop_child
-from hil.targets.link import LINK_OPTIONS, LinkTarget, _switch
+from hil.targets.link import LINK_OPTIONS, LinkTarget, option_switch
 
 QEMU = "qemu-system-arm"
 MACHINE = "netduinoplus2"
@@ -254,7 +254,7 @@ class QemuTarget(LinkTarget):
         if self.channel == "semihost" and "chardev" in options:
             raise HilError(f"--target qemu:{spec}: chardev applies to channel=usart only "
                            f"(channel=semihost uses QEMU's stdin/stdout)")
-        self.cost = _switch(options, "cost", False, f"qemu:{spec}")
+        self.cost = option_switch(options, "cost", False, f"qemu:{spec}")
         self.step_cost: dict = {}
         self.elf = Path(elf) if elf else None
         if self.elf is not None and not self.elf.is_file():

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from hil.link import budget
 from hil.link.transport import SerialTransport
-from hil.targets.link import LINK_OPTIONS, LinkTarget, _number, _switch, is_pseudo_terminal, split_options
+from hil.targets.link import LINK_OPTIONS, LinkTarget, is_pseudo_terminal, option_number, option_switch, split_options
 
 
 class SerialTarget(LinkTarget):
@@ -19,9 +19,9 @@ class SerialTarget(LinkTarget):
         port, options = split_options(spec, "serial", LINK_OPTIONS + ("baud", "pace"))
         super().__init__(f"serial:{spec}", options)
         self.port = port
-        self.baud = int(_number(options, "baud", 115200, self.spec, int, low=50, high=100_000_000))
+        self.baud = int(option_number(options, "baud", 115200, self.spec, int, low=50, high=100_000_000))
         self._baud_given = "baud" in options
-        self._pace = _switch(options, "pace", False, self.spec)
+        self._pace = option_switch(options, "pace", False, self.spec)
 
     def open_transport(self) -> SerialTransport:
         return SerialTransport(self.port, self.baud, self._pace)

@@ -31,7 +31,7 @@ from hil.errors import HilError
 from hil.link import messages as m
 from hil.targets.base import FirmwareIdentity, Target, TargetError
 from hil.targets.child import ChildTransport, start_child, stop_child
-from hil.targets.link import LinkTarget, _number, _switch
+from hil.targets.link import LinkTarget, option_number, option_switch
 from hil.targets.sil_abi import SilLibrary, file_digest
 
 ISOLATIONS = ("none", "process")
@@ -199,10 +199,10 @@ class SilProcessTarget(LinkTarget):
     name = "sil"
 
     def __init__(self, spec: str, library: Path | None, options: dict[str, str]) -> None:
-        timeout_ms = _number(options, "timeout_ms", DEFAULT_STEP_TIMEOUT_MS, spec, low=0.0, high=600000.0,
+        timeout_ms = option_number(options, "timeout_ms", DEFAULT_STEP_TIMEOUT_MS, spec, low=0.0, high=600000.0,
                              low_included=False)
         super().__init__(spec, {"timeout_ms": str(timeout_ms), "retries": "0",
-                                "telemetry": "on" if _switch(options, "telemetry", True, spec) else "off"})
+                                "telemetry": "on" if option_switch(options, "telemetry", True, spec) else "off"})
         built = reference_build()
         self.library = library or built["liblf_controller_sil.so"]
         if not self.library.is_file():
